@@ -1,0 +1,186 @@
+"""The discrete (x, y, θ) C-space of a pushed box, built exactly and fast.
+
+Paper: *Object Path Planner for the Box Pushing Problem*, section 4.3.  The paper
+tests every voxel by intersecting the (virtually expanded) box polygon with every
+obstacle, skipping pairs by bounding boxes.  planlab builds the same voxel grid from
+C-obstacles instead, and adds what a voxel-centre test cannot promise: safe moves.
+
+How a layer θ_k is built (``mode="exact"``):
+
+* The robot with its margin is ``B(θ) = R(θ)F ⊕ D(m)`` (footprint ``F`` split into
+  convex pieces, ``D(m)`` the margin's disc).  Its C-obstacle against an obstacle
+  ``O`` is ``O ⊕ -B(θ)``, a union of convex polygons (non-convex obstacles are split
+  into convex pieces).  ``D(m)`` is replaced by the regular 32-gon *circumscribed*
+  about it, so the grid errs on the blocked side by at most 0.5 % of the margin.
+* Voxel ``[k, j, i]`` is blocked iff its cell centre lies in a C-obstacle, or the
+  grown footprint would leave the bounds (the bounds are walls).
+* The move to the +x neighbour is free iff the segment between the two centres
+  misses the C-obstacles: iff its midpoint lies outside ``C ⊕ [-h, h]×{0}`` (``h``
+  half a cell) — an exact test, done by rasterising the C-obstacle grown by that
+  segment at the edge midpoints.  Likewise for +y.
+* The rotation from layer k to k+1 at a cell is free iff the cell centre lies outside
+  the C-obstacle of the footprint at the mid-angle ``θ_k + Δθ/2`` grown by the extra
+  margin ``δ = 2·r_max·sin(Δθ/4)``: during the step no footprint point strays farther
+  than δ from its mid-angle position (``r_max`` is the footprint's largest vertex
+  radius), so the test is conservative and tight.
+
+Every C-obstacle polygon is rasterised by scanline (one interval per row): no voxel
+is ever tested against a polygon, which is the paper's bounding-box pre-check taken
+to its end.  ``mode="paper"`` keeps the voxel test of the paper and lets a move
+between two free voxels pass unchecked; such paths are verified afterwards and may
+come out ``verified: false``.
+
+The guarantee (exact mode): every path that walks free edges sweeps the robot with a
+clearance of at least ``margin`` from every obstacle and keeps it inside the bounds.
+
+>>> from planlab.core.environment import parse_environment
+>>> from planlab.core.grid import make_grid
+>>> env = parse_environment({"bounds": [0, 0, 10, 10], "robot": {"kind": "point"},
+...     "obstacles": [{"polygon": [[4, 4], [6, 4], [6, 6], [4, 6]]}]})
+>>> space = build(env, make_grid(env, 1.0))
+>>> space.occupancy.shape, int(space.occupancy.sum())
+((1, 10, 10), 4)
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+import shapely
+
+from . import kernels
+from .environment import Environment
+from .geometry import DISC_SIDES, convex_pieces, disc_polygon, footprint_pieces, footprint_radius, obstacle_geometry
+from .grid import Grid
+
+CSpaceMode = Literal["exact", "paper"]
+
+
+@dataclass
+class CSpace:
+    """A built C-space: ``bits[theta, y, x]`` (see :mod:`planlab.core.kernels`) and its grid."""
+
+    grid: Grid
+    bits: np.ndarray
+    mode: CSpaceMode = "exact"
+    key: str = ""
+    build_ms: float = 0.0
+    stats: dict = field(default_factory=dict)
+
+    @property
+    def occupancy(self) -> np.ndarray:
+        """Boolean ``[theta, y, x]``: True where the configuration is in collision."""
+        return (self.bits & kernels.VOXEL).astype(bool)
+
+    @property
+    def flat(self) -> np.ndarray:
+        """The bits as the 1-D array the search kernels take (a view)."""
+        return self.bits.reshape(-1)
+
+    def free_fraction(self) -> list[float]:
+        """Share of free voxels in each θ-layer."""
+        return [float(x) for x in 1.0 - self.occupancy.reshape(self.grid.nt, -1).mean(axis=1)]
+
+    def flat_index(self, voxel: tuple[int, int, int]) -> int:
+        k, j, i = voxel
+        return (k * self.grid.ny + j) * self.grid.nx + i
+
+    def voxel(self, flat: int) -> tuple[int, int, int]:
+        nx, ny = self.grid.nx, self.grid.ny
+        return (int(flat // (nx * ny)), int((flat // nx) % ny), int(flat % nx))
+
+
+def content_key(env: Environment, grid: Grid, mode: CSpaceMode = "exact") -> str:
+    """SHA-256 of what the C-space depends on: geometry, robot, bounds, grid and mode."""
+    payload = {
+        "bounds": list(env.bounds),
+        "obstacles": [o.polygon for o in env.obstacles],
+        "robot": env.robot.model_dump(mode="json"),
+        "grid": [grid.resolution, grid.theta_steps],
+        "mode": mode,
+        "version": 1,
+    }
+    return hashlib.sha256(json.dumps(payload, sort_keys=True, separators=(",", ":")).encode()).hexdigest()
+
+
+def _packed(pieces: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """Concatenate convex pieces into (points, offsets) for the kernels."""
+    if not pieces:
+        return np.zeros((0, 2)), np.zeros(1, dtype=np.int64)
+    offsets = np.cumsum([0] + [len(p) for p in pieces]).astype(np.int64)
+    return np.ascontiguousarray(np.concatenate(pieces), dtype=np.float64), offsets
+
+
+def obstacle_pieces(env: Environment) -> list[np.ndarray]:
+    """Convex pieces of every obstacle, in file order."""
+    pieces: list[np.ndarray] = []
+    for obstacle in env.obstacles:
+        pieces.extend(convex_pieces(obstacle.polygon))
+    return pieces
+
+
+def rotation_allowance(env: Environment, theta_steps: int) -> float:
+    """δ = 2·r_max·sin(Δθ/4): farthest a footprint point strays from its mid-step position."""
+    if theta_steps <= 1:
+        return 0.0
+    return 2.0 * footprint_radius(env.robot) * math.sin(math.pi / (2.0 * theta_steps))
+
+
+def build(env: Environment, grid: Grid, mode: CSpaceMode = "exact", *, stats: bool = False) -> CSpace:
+    """Build the C-space of ``env`` on ``grid``.
+
+    With ``stats`` the result's ``stats`` also counts the voxels that lie outside every
+    C-obstacle piece's bounding box (decided by the bounding boxes alone) and the
+    scanline rows intersected.
+    """
+    if mode not in ("exact", "paper"):
+        raise ValueError(f"unknown C-space mode {mode!r}")
+    started = time.perf_counter()
+    obs_pts, obs_off = _packed(obstacle_pieces(env))
+    fp_pts, fp_off = _packed(footprint_pieces(env.robot))
+    margin = env.robot.margin
+    disc = disc_polygon(margin, DISC_SIDES)
+    disc_rot = disc_polygon(margin + rotation_allowance(env, grid.nt), DISC_SIDES)
+    bits, rows, in_bbox = kernels.build_cspace_bits(
+        obs_pts, obs_off, fp_pts, fp_off, disc, disc_rot,
+        np.asarray(grid.bounds, dtype=np.float64), grid.resolution,
+        grid.nx, grid.ny, grid.nt, mode == "exact", stats,
+    )
+    elapsed = (time.perf_counter() - started) * 1000.0
+    info = {"voxels": grid.voxels, "obstacle_pieces": len(obs_off) - 1, "footprint_pieces": len(fp_off) - 1}
+    if stats:
+        info.update(
+            voxels_decided_by_bbox=int(grid.voxels - in_bbox),
+            scanline_rows=int(rows),
+            paper_intersection_tests=int(grid.voxels * len(env.obstacles)),
+        )
+    return CSpace(grid=grid, bits=bits, mode=mode, key=content_key(env, grid, mode), build_ms=elapsed, stats=info)
+
+
+def build_reference(env: Environment, grid: Grid, *, margin: float | None = None) -> np.ndarray:
+    """The paper's slow method: place the grown footprint at every voxel and intersect.
+
+    Uses shapely (an exact disc buffer of ``margin``, default the robot's) and no code
+    of the fast builder; for tests only.  Returns the boolean occupancy ``[theta, y, x]``.
+    """
+    from .geometry import place, raw_footprint
+
+    margin = env.robot.margin if margin is None else margin
+    obstacles = shapely.union_all(obstacle_geometry(env)) if env.obstacles else shapely.Polygon()
+    inner = shapely.box(*env.bounds)
+    occupancy = np.zeros(grid.shape, dtype=bool)
+    base = raw_footprint(env.robot)
+    for k in range(grid.nt):
+        for j in range(grid.ny):
+            for i in range(grid.nx):
+                body = place(base, grid.configuration_of((k, j, i)))
+                if margin > 0:
+                    body = body.buffer(margin, quad_segs=16)
+                occupancy[k, j, i] = body.intersects(obstacles) or not inner.covers(body)
+    return occupancy

@@ -1,0 +1,792 @@
+"""Compiled (numba) kernels: every per-voxel loop of planlab lives here.
+
+All kernels are compiled with ``cache=True`` so the first-call compile is paid once
+per machine; benchmarks warm them up before timing.
+
+The C-space is one ``uint8`` array ``bits[theta, y, x]`` flattened to ``(k*ny + j)*nx + i``:
+
+* ``VOXEL`` (1): the configuration itself is in collision;
+* ``EDGE_X`` (2), ``EDGE_Y`` (4), ``EDGE_T`` (8): the move to the +x, +y or +θ
+  neighbour (θ wraps) is *not* collision-free.  An edge bit is also set when either
+  end is blocked or the neighbour is off the grid, so a search only ever needs to
+  test one edge bit per move.
+
+Directions are numbered 0:+x 1:-x 2:+y 3:-y 4:+θ 5:-θ (see ``grid.DIRECTIONS``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+VOXEL = np.uint8(1)
+EDGE_X = np.uint8(2)
+EDGE_Y = np.uint8(4)
+EDGE_T = np.uint8(8)
+UNREACHED = np.int32(-1)
+
+
+# --------------------------------------------------------------------------- geometry
+
+
+@njit(cache=True)
+def _cross(ox, oy, ax, ay, bx, by):
+    return (ax - ox) * (by - oy) - (ay - oy) * (bx - ox)
+
+
+@njit(cache=True)
+def convex_hull(points):
+    """Andrew's monotone chain; CCW hull without collinear points, ``(h, 2)``."""
+    n = points.shape[0]
+    if n <= 2:
+        return points.copy()
+    by_y = np.argsort(points[:, 1], kind="mergesort")
+    order = by_y[np.argsort(points[by_y, 0], kind="mergesort")]
+    p = points[order]
+    hull = np.empty((2 * n, 2))
+    h = 0
+    for idx in range(n):
+        while h >= 2 and _cross(hull[h - 2, 0], hull[h - 2, 1], hull[h - 1, 0], hull[h - 1, 1], p[idx, 0], p[idx, 1]) <= 0:
+            h -= 1
+        hull[h, 0] = p[idx, 0]
+        hull[h, 1] = p[idx, 1]
+        h += 1
+    lower = h + 1
+    for idx in range(n - 2, -1, -1):
+        while h >= lower and _cross(hull[h - 2, 0], hull[h - 2, 1], hull[h - 1, 0], hull[h - 1, 1], p[idx, 0], p[idx, 1]) <= 0:
+            h -= 1
+        hull[h, 0] = p[idx, 0]
+        hull[h, 1] = p[idx, 1]
+        h += 1
+    return hull[: max(h - 1, 1)].copy()
+
+
+@njit(cache=True)
+def minkowski_sum(a, b):
+    """Minkowski sum of two convex point sets as the convex hull of all pair sums."""
+    out = np.empty((a.shape[0] * b.shape[0], 2))
+    n = 0
+    for i in range(a.shape[0]):
+        for j in range(b.shape[0]):
+            out[n, 0] = a[i, 0] + b[j, 0]
+            out[n, 1] = a[i, 1] + b[j, 1]
+            n += 1
+    return convex_hull(out)
+
+
+@njit(cache=True)
+def _rotated_reflected(points, c, s):
+    """-(R(θ) p) for every point p."""
+    out = np.empty_like(points)
+    for i in range(points.shape[0]):
+        out[i, 0] = -(c * points[i, 0] - s * points[i, 1])
+        out[i, 1] = -(s * points[i, 0] + c * points[i, 1])
+    return out
+
+
+@njit(cache=True)
+def raster_convex(poly, sx0, sy0, res, nx, ny, out, bit):
+    """Set ``bit`` in ``out[j, i]`` for every sample point inside the closed convex ``poly``.
+
+    Sample ``(i, j)`` is at ``(sx0 + i*res, sy0 + j*res)``.  One interval per row
+    (scanline), widened by a relative 1e-9 so that the grid stays conservative.
+    Returns the number of rows intersected (the "polygon tests" this method makes).
+    """
+    m = poly.shape[0]
+    ymin = poly[0, 1]
+    ymax = poly[0, 1]
+    for v in range(m):
+        ymin = min(ymin, poly[v, 1])
+        ymax = max(ymax, poly[v, 1])
+    eps = 1e-9 * (res + abs(ymin) + abs(ymax))
+    j0 = int(np.ceil((ymin - eps - sy0) / res))
+    j1 = int(np.floor((ymax + eps - sy0) / res))
+    if j0 < 0:
+        j0 = 0
+    if j1 > ny - 1:
+        j1 = ny - 1
+    rows = 0
+    for j in range(j0, j1 + 1):
+        y = sy0 + j * res
+        xl = np.inf
+        xr = -np.inf
+        for v in range(m):
+            ax = poly[v, 0]
+            ay = poly[v, 1]
+            w = v + 1 if v + 1 < m else 0
+            bx = poly[w, 0]
+            by = poly[w, 1]
+            if min(ay, by) - eps <= y <= max(ay, by) + eps:
+                if abs(by - ay) <= eps:
+                    xl = min(xl, ax, bx)
+                    xr = max(xr, ax, bx)
+                else:
+                    t = min(max((y - ay) / (by - ay), 0.0), 1.0)
+                    x = ax + t * (bx - ax)
+                    xl = min(xl, x)
+                    xr = max(xr, x)
+        if xl > xr:
+            continue
+        rows += 1
+        xeps = 1e-9 * (res + abs(xl) + abs(xr))
+        i0 = int(np.ceil((xl - xeps - sx0) / res))
+        i1 = int(np.floor((xr + xeps - sx0) / res))
+        if i0 < 0:
+            i0 = 0
+        if i1 > nx - 1:
+            i1 = nx - 1
+        for i in range(i0, i1 + 1):
+            out[j, i] |= bit
+    return rows
+
+
+@njit(cache=True)
+def _mark_bbox(poly, sx0, sy0, res, nx, ny, mask):
+    xmin = poly[:, 0].min()
+    xmax = poly[:, 0].max()
+    ymin = poly[:, 1].min()
+    ymax = poly[:, 1].max()
+    i0 = max(int(np.ceil((xmin - sx0) / res)), 0)
+    i1 = min(int(np.floor((xmax - sx0) / res)), nx - 1)
+    j0 = max(int(np.ceil((ymin - sy0) / res)), 0)
+    j1 = min(int(np.floor((ymax - sy0) / res)), ny - 1)
+    for j in range(j0, j1 + 1):
+        for i in range(i0, i1 + 1):
+            mask[j, i] = True
+
+
+@njit(cache=True)
+def _footprint_term(fp_pts, fp_off, f, c, s, disc, seg):
+    """-(R(θ) F_f) ⊕ disc ⊕ seg: the offset set an obstacle is grown by."""
+    piece = _rotated_reflected(fp_pts[fp_off[f] : fp_off[f + 1]], c, s)
+    return minkowski_sum(minkowski_sum(piece, disc), seg)
+
+
+@njit(cache=True)
+def _allowed_range(fp_pts, fp_off, c, s, disc, bounds):
+    """Reference-point box in which the grown footprint at θ stays inside ``bounds``."""
+    lo_x = bounds[0]
+    hi_x = bounds[2]
+    lo_y = bounds[1]
+    hi_y = bounds[3]
+    dmin_x = disc[:, 0].min()
+    dmax_x = disc[:, 0].max()
+    dmin_y = disc[:, 1].min()
+    dmax_y = disc[:, 1].max()
+    for v in range(fp_off[-1]):
+        x = c * fp_pts[v, 0] - s * fp_pts[v, 1]
+        y = s * fp_pts[v, 0] + c * fp_pts[v, 1]
+        lo_x = max(lo_x, bounds[0] - (x + dmin_x))
+        hi_x = min(hi_x, bounds[2] - (x + dmax_x))
+        lo_y = max(lo_y, bounds[1] - (y + dmin_y))
+        hi_y = min(hi_y, bounds[3] - (y + dmax_y))
+    return lo_x, hi_x, lo_y, hi_y
+
+
+@njit(cache=True)
+def _mark_outside(lo_x, hi_x, lo_y, hi_y, x0, y0, res, nx, ny, out, bit):
+    for j in range(ny):
+        y = y0 + (j + 0.5) * res
+        for i in range(nx):
+            x = x0 + (i + 0.5) * res
+            if x < lo_x or x > hi_x or y < lo_y or y > hi_y:
+                out[j, i] |= bit
+
+
+@njit(cache=True)
+def build_cspace_bits(obs_pts, obs_off, fp_pts, fp_off, disc, disc_rot, bounds, res, nx, ny, nt, exact, stats):
+    """The C-space bits (see module doc) of convex obstacle pieces and footprint pieces.
+
+    ``disc`` is the polygon standing for the margin's disc, ``disc_rot`` the one for
+    margin + the rotation sweep allowance.  With ``exact`` False only voxel centres are
+    tested (the paper's method) and an edge is free when both of its ends are.
+    Returns ``(bits[nt, ny, nx], rows_tested, cells_in_some_bbox)``.
+    """
+    bits = np.zeros((nt, ny, nx), dtype=np.uint8)
+    x0 = bounds[0]
+    y0 = bounds[1]
+    h = 0.5 * res
+    point = np.zeros((1, 2))
+    seg_x = np.array([[-h, 0.0], [h, 0.0]])
+    seg_y = np.array([[0.0, -h], [0.0, h]])
+    n_obs = obs_off.shape[0] - 1
+    n_fp = fp_off.shape[0] - 1
+    rows = 0
+    in_bbox = 0
+    mask = np.zeros((ny, nx), dtype=np.bool_)
+    step = 2.0 * np.pi / nt
+    for k in range(nt):
+        layer = bits[k]
+        c = np.cos(k * step)
+        s = np.sin(k * step)
+        cm = np.cos((k + 0.5) * step)
+        sm = np.sin((k + 0.5) * step)
+        kinds = 4 if exact else 1
+        for kind in range(kinds):
+            if kind == 0:
+                cc, ss, dd, seg, sx, sy, bit = c, s, disc, point, 0.0, 0.0, VOXEL
+            elif kind == 1:
+                cc, ss, dd, seg, sx, sy, bit = c, s, disc, seg_x, h, 0.0, EDGE_X
+            elif kind == 2:
+                cc, ss, dd, seg, sx, sy, bit = c, s, disc, seg_y, 0.0, h, EDGE_Y
+            else:
+                cc, ss, dd, seg, sx, sy, bit = cm, sm, disc_rot, point, 0.0, 0.0, EDGE_T
+            if kind == 3 and nt == 1:
+                break
+            for f in range(n_fp):
+                term = _footprint_term(fp_pts, fp_off, f, cc, ss, dd, seg)
+                for o in range(n_obs):
+                    grown = minkowski_sum(obs_pts[obs_off[o] : obs_off[o + 1]], term)
+                    rows += raster_convex(grown, x0 + h + sx, y0 + h + sy, res, nx, ny, layer, bit)
+                    if stats and kind == 0:
+                        _mark_bbox(grown, x0 + h, y0 + h, res, nx, ny, mask)
+        lo_x, hi_x, lo_y, hi_y = _allowed_range(fp_pts, fp_off, c, s, disc, bounds)
+        _mark_outside(lo_x, hi_x, lo_y, hi_y, x0, y0, res, nx, ny, layer, VOXEL)
+        if exact and nt > 1:
+            lo_x, hi_x, lo_y, hi_y = _allowed_range(fp_pts, fp_off, cm, sm, disc_rot, bounds)
+            _mark_outside(lo_x, hi_x, lo_y, hi_y, x0, y0, res, nx, ny, layer, EDGE_T)
+        if stats:
+            for j in range(ny):
+                for i in range(nx):
+                    if mask[j, i]:
+                        in_bbox += 1
+                        mask[j, i] = False
+    _close_edges(bits, nt, ny, nx)
+    return bits, rows, in_bbox
+
+
+@njit(cache=True)
+def _close_edges(bits, nt, ny, nx):
+    """An edge is blocked when either end is, or when it leaves the grid."""
+    for k in range(nt):
+        kn = k + 1 if k + 1 < nt else 0
+        for j in range(ny):
+            for i in range(nx):
+                v = bits[k, j, i]
+                blocked = v & VOXEL
+                if blocked or i == nx - 1 or (bits[k, j, i + 1] & VOXEL):
+                    v |= EDGE_X
+                if blocked or j == ny - 1 or (bits[k, j + 1, i] & VOXEL):
+                    v |= EDGE_Y
+                if blocked or nt == 1 or (bits[kn, j, i] & VOXEL):
+                    v |= EDGE_T
+                bits[k, j, i] = v
+
+
+# --------------------------------------------------------------------------- moves
+
+
+@njit(cache=True, inline="always")
+def step(flat, bits, d, nt, ny, nx):
+    """The neighbour of voxel ``flat`` in direction ``d`` over a free edge, or -1."""
+    plane = ny * nx
+    i = flat % nx
+    j = (flat // nx) % ny
+    k = flat // plane
+    if d == 0:
+        return flat + 1 if not (bits[flat] & EDGE_X) else -1
+    if d == 1:
+        return flat - 1 if i > 0 and not (bits[flat - 1] & EDGE_X) else -1
+    if d == 2:
+        return flat + nx if not (bits[flat] & EDGE_Y) else -1
+    if d == 3:
+        return flat - nx if j > 0 and not (bits[flat - nx] & EDGE_Y) else -1
+    if d == 4:
+        if bits[flat] & EDGE_T:
+            return -1
+        return flat + plane if k + 1 < nt else flat - k * plane
+    km = k - 1 if k > 0 else nt - 1
+    other = flat + (km - k) * plane
+    return other if not (bits[other] & EDGE_T) else -1
+
+
+@njit(cache=True)
+def wavefront(bits, goal, nt, ny, nx):
+    """Breadth-first distance (moves) from ``goal`` over free edges; -1 where unreachable."""
+    n = bits.shape[0]
+    dist = np.full(n, UNREACHED, dtype=np.int32)
+    if bits[goal] & VOXEL:
+        return dist
+    queue = np.empty(n, dtype=np.int32)
+    head = 0
+    tail = 1
+    queue[0] = goal
+    dist[goal] = 0
+    while head < tail:
+        cur = queue[head]
+        head += 1
+        dn = dist[cur] + 1
+        for d in range(6):
+            nb = step(cur, bits, d, nt, ny, nx)
+            if nb >= 0 and dist[nb] == UNREACHED:
+                dist[nb] = dn
+                queue[tail] = nb
+                tail += 1
+    return dist
+
+
+@njit(cache=True)
+def descend(bits, dist, start, nt, ny, nx, order, randomise, seed):
+    """Follow the wavefront downhill from ``start`` (WPN; WRN when ``randomise``).
+
+    WPN takes the first decreasing neighbour in ``order``; WRN picks uniformly among
+    the decreasing neighbours with numba's generator seeded by ``seed``.
+    Returns the voxel sequence.
+    """
+    if randomise:
+        np.random.seed(seed)
+    length = dist[start]
+    path = np.empty(length + 1, dtype=np.int64)
+    path[0] = start
+    cur = start
+    candidates = np.empty(6, dtype=np.int64)
+    for n in range(1, length + 1):
+        count = 0
+        for o in range(order.shape[0]):
+            nb = step(cur, bits, order[o], nt, ny, nx)
+            if nb >= 0 and 0 <= dist[nb] < dist[cur]:
+                candidates[count] = nb
+                count += 1
+                if not randomise:
+                    break
+        if count == 0:
+            return path[:n]
+        cur = candidates[np.random.randint(count)] if randomise else candidates[0]
+        path[n] = cur
+    return path
+
+
+@njit(cache=True)
+def reach(bits, dist, cur, d, nt, ny, nx):
+    """The reaching measure: how many strictly decreasing free voxels follow ``cur`` along ``d``."""
+    count = 0
+    while True:
+        nb = step(cur, bits, d, nt, ny, nx)
+        if nb < 0 or not (0 <= dist[nb] < dist[cur]):
+            return count
+        count += 1
+        cur = nb
+
+
+@njit(cache=True)
+def reach_descent(bits, dist, start, nt, ny, nx, order, privileged, bonus):
+    """TCMR, and TCLV when some layer is ``privileged``.
+
+    At each turning point every decreasing direction is scored by its reach; a route
+    that runs through a privileged layer has its score multiplied by ``bonus``.  The
+    best-scoring route (first in ``order`` on ties) is followed to its end, or, for a
+    θ route scored with the bonus, to the first privileged layer it reaches, where
+    the measure is taken again.  Returns the voxel sequence.
+    """
+    plane = ny * nx
+    length = dist[start]
+    path = np.empty(length + 1, dtype=np.int64)
+    path[0] = start
+    n = 1
+    cur = start
+    while dist[cur] > 0:
+        best_d = -1
+        best_score = -1.0
+        best_len = 0
+        k = cur // plane
+        for o in range(order.shape[0]):
+            d = order[o]
+            r = reach(bits, dist, cur, d, nt, ny, nx)
+            if r == 0:
+                continue
+            score = float(r)
+            run = r
+            if d < 4:
+                if privileged[k]:
+                    score = r * bonus
+            else:
+                kk = k
+                for s in range(1, r + 1):
+                    kk = (kk + 1) % nt if d == 4 else (kk - 1 + nt) % nt
+                    if privileged[kk]:
+                        score = r * bonus
+                        run = s
+                        break
+            if score > best_score:
+                best_score = score
+                best_d = d
+                best_len = run
+        if best_d < 0:
+            break
+        for s in range(best_len):
+            cur = step(cur, bits, best_d, nt, ny, nx)
+            path[n] = cur
+            n += 1
+    return path[:n]
+
+
+@njit(cache=True)
+def route_graph(bits, dist, start, nt, ny, nx, order):
+    """Algorithm 1 (RG): breadth-first over maximal decreasing straight runs.
+
+    Nodes are turning points; from each node every decreasing direction is followed
+    to the end of its strictly decreasing run, which becomes a child node.  The first
+    time the goal (distance 0) is reached it is at the smallest depth.
+    Returns ``(turning points, direction of the run into each, nodes expanded)``;
+    the start's direction is -1.
+    """
+    n = bits.shape[0]
+    parent = np.full(n, -1, dtype=np.int64)
+    via = np.full(n, -1, dtype=np.int8)
+    seen = np.zeros(n, dtype=np.bool_)
+    queue = np.empty(n, dtype=np.int64)
+    head = 0
+    tail = 1
+    queue[0] = start
+    seen[start] = True
+    goal = start if dist[start] == 0 else -1
+    expanded = 0
+    while head < tail and goal < 0:
+        node = queue[head]
+        head += 1
+        expanded += 1
+        for o in range(order.shape[0]):
+            d = order[o]
+            cur = node
+            while True:
+                nb = step(cur, bits, d, nt, ny, nx)
+                if nb < 0 or not (0 <= dist[nb] < dist[cur]):
+                    break
+                cur = nb
+            if cur != node and not seen[cur]:
+                seen[cur] = True
+                parent[cur] = node
+                via[cur] = d
+                queue[tail] = cur
+                tail += 1
+                if dist[cur] == 0:
+                    goal = cur
+                    break
+    if goal < 0:
+        return np.empty(0, dtype=np.int64), np.empty(0, dtype=np.int8), expanded
+    count = 1
+    v = goal
+    while v != start:
+        v = parent[v]
+        count += 1
+    turns = np.empty(count, dtype=np.int64)
+    dirs = np.empty(count, dtype=np.int8)
+    v = goal
+    for idx in range(count - 1, -1, -1):
+        turns[idx] = v
+        dirs[idx] = via[v]
+        v = parent[v]
+    return turns, dirs, expanded
+
+
+@njit(cache=True)
+def expand_runs(turns, dirs, nt, ny, nx):
+    """The full voxel sequence of the straight runs ``turns[i-1] -> turns[i]`` along ``dirs[i]``."""
+    total = 1
+    for idx in range(1, turns.shape[0]):
+        cur = turns[idx - 1]
+        while cur != turns[idx]:
+            cur = _unsafe_step(cur, dirs[idx], nt, ny, nx)
+            total += 1
+    out = np.empty(total, dtype=np.int64)
+    out[0] = turns[0]
+    n = 1
+    for idx in range(1, turns.shape[0]):
+        cur = turns[idx - 1]
+        while cur != turns[idx]:
+            cur = _unsafe_step(cur, dirs[idx], nt, ny, nx)
+            out[n] = cur
+            n += 1
+    return out
+
+
+# --------------------------------------------------------------------------- heaps and A*
+
+
+@njit(cache=True)
+def _heap_push(keys, ties, vals, size, key, tie, val):
+    if size == keys.shape[0]:
+        grow = keys.shape[0] * 2
+        nk = np.empty(grow)
+        nt_ = np.empty(grow)
+        nv = np.empty(grow, dtype=np.int64)
+        nk[:size] = keys[:size]
+        nt_[:size] = ties[:size]
+        nv[:size] = vals[:size]
+        keys, ties, vals = nk, nt_, nv
+    pos = size
+    while pos > 0:
+        up = (pos - 1) >> 1
+        if keys[up] < key or (keys[up] == key and ties[up] <= tie):
+            break
+        keys[pos] = keys[up]
+        ties[pos] = ties[up]
+        vals[pos] = vals[up]
+        pos = up
+    keys[pos] = key
+    ties[pos] = tie
+    vals[pos] = val
+    return keys, ties, vals, size + 1
+
+
+@njit(cache=True)
+def _heap_pop(keys, ties, vals, size):
+    top_val = vals[0]
+    size -= 1
+    key = keys[size]
+    tie = ties[size]
+    val = vals[size]
+    pos = 0
+    while True:
+        child = 2 * pos + 1
+        if child >= size:
+            break
+        if child + 1 < size and (keys[child + 1] < keys[child] or (keys[child + 1] == keys[child] and ties[child + 1] < ties[child])):
+            child += 1
+        if key < keys[child] or (key == keys[child] and tie <= ties[child]):
+            break
+        keys[pos] = keys[child]
+        ties[pos] = ties[child]
+        vals[pos] = vals[child]
+        pos = child
+    if size > 0:
+        keys[pos] = key
+        ties[pos] = tie
+        vals[pos] = val
+    return top_val, size
+
+
+@njit(cache=True)
+def _wrap(a, b, n):
+    d = abs(a - b)
+    return min(d, n - d)
+
+
+@njit(cache=True)
+def astar_distance(bits, start, goal, nt, ny, nx, w_move, w_turn, record):
+    """Classical A* over the 6-neighbourhood (A*C).
+
+    Moves cost ``w_move`` per cell in x or y and ``w_turn`` per θ-layer; the
+    heuristic ``w_move*(|Δi|+|Δj|) + w_turn*wrapped|Δk|`` is consistent, so the cost
+    found is optimal.  Ties in f prefer the larger g.  Returns
+    ``(voxel sequence, cost, expanded, expansion order[:record])``.
+    """
+    n = bits.shape[0]
+    plane = ny * nx
+    g = np.full(n, np.inf)
+    closed = np.zeros(n, dtype=np.bool_)
+    came = np.full(n, -1, dtype=np.int64)
+    order = np.empty(max(record, 1), dtype=np.int64)
+    gi = goal % nx
+    gj = (goal // nx) % ny
+    gk = goal // plane
+    keys = np.empty(1024)
+    ties = np.empty(1024)
+    vals = np.empty(1024, dtype=np.int64)
+    size = 0
+    g[start] = 0.0
+    h0 = w_move * (abs(start % nx - gi) + abs((start // nx) % ny - gj)) + w_turn * _wrap(start // plane, gk, nt)
+    keys, ties, vals, size = _heap_push(keys, ties, vals, size, h0, 0.0, start)
+    expanded = 0
+    found = False
+    while size > 0:
+        cur, size = _heap_pop(keys, ties, vals, size)
+        if closed[cur]:
+            continue
+        closed[cur] = True
+        if expanded < record:
+            order[expanded] = cur
+        expanded += 1
+        if cur == goal:
+            found = True
+            break
+        for d in range(6):
+            nb = step(cur, bits, d, nt, ny, nx)
+            if nb < 0 or closed[nb]:
+                continue
+            cost = g[cur] + (w_move if d < 4 else w_turn)
+            if cost < g[nb]:
+                g[nb] = cost
+                came[nb] = cur
+                h = w_move * (abs(nb % nx - gi) + abs((nb // nx) % ny - gj)) + w_turn * _wrap(nb // plane, gk, nt)
+                keys, ties, vals, size = _heap_push(keys, ties, vals, size, cost + h, -cost, nb)
+    if not found:
+        return np.empty(0, dtype=np.int64), np.inf, expanded, order[: min(expanded, record)]
+    count = 1
+    v = goal
+    while v != start:
+        v = came[v]
+        count += 1
+    path = np.empty(count, dtype=np.int64)
+    v = goal
+    for idx in range(count - 1, -1, -1):
+        path[idx] = v
+        v = came[v] if idx > 0 else v
+    return path, g[goal], expanded, order[: min(expanded, record)]
+
+
+@njit(cache=True)
+def _turn_heuristic(v, din, gi, gj, gk, nt, ny, nx):
+    """Admissible, consistent lower bound on the reconfigurations still needed.
+
+    Every axis on which ``v`` differs from the goal needs a segment of its own; the
+    segment under way (``din``) saves one change if it runs along such an axis toward
+    the goal (either way round for θ).  ``din`` = -1 before the first move, which is free.
+    """
+    plane = ny * nx
+    i = v % nx
+    j = (v // nx) % ny
+    k = v // plane
+    differing = (i != gi) + (j != gj) + (k != gk)
+    if differing == 0:
+        return 0
+    toward = din < 0
+    if din == 0 and gi > i:
+        toward = True
+    elif din == 1 and gi < i:
+        toward = True
+    elif din == 2 and gj > j:
+        toward = True
+    elif din == 3 and gj < j:
+        toward = True
+    elif din >= 4 and k != gk:
+        toward = True
+    return differing - 1 if toward else differing
+
+
+@njit(cache=True)
+def astar_turns(bits, start, goal, nt, ny, nx, record):
+    """A* whose cost is (reconfigurations, moves) in lexicographic order (A*RR).
+
+    The state is the voxel and the direction of the move that entered it, so the
+    search may leave the goal's wavefront basin (move away from the goal) when that
+    saves turns.  The first move is free.  Costs are encoded as
+    ``turns * BIG + moves`` with ``BIG`` above any move count.
+    Returns ``(voxel sequence, turns, moves, expanded, expansion order[:record])``.
+    """
+    n = bits.shape[0]
+    plane = ny * nx
+    big = float(2 * n + 2)
+    states = n * 6
+    g = np.full(states, np.inf)
+    closed = np.zeros(states, dtype=np.bool_)
+    came_dir = np.full(states, -2, dtype=np.int8)  # -1: entered from the start
+    order = np.empty(max(record, 1), dtype=np.int64)
+    gi = goal % nx
+    gj = (goal // nx) % ny
+    gk = goal // plane
+    keys = np.empty(4096)
+    ties = np.empty(4096)
+    vals = np.empty(4096, dtype=np.int64)
+    size = 0
+    expanded = 0
+    if start == goal:
+        path = np.empty(1, dtype=np.int64)
+        path[0] = start
+        return path, 0, 0, 0, order[:0]
+    for d in range(6):
+        nb = step(start, bits, d, nt, ny, nx)
+        if nb < 0:
+            continue
+        s = nb * 6 + d
+        g[s] = 1.0
+        came_dir[s] = -1
+        hm = abs(nb % nx - gi) + abs((nb // nx) % ny - gj) + _wrap(nb // plane, gk, nt)
+        f = 1.0 + _turn_heuristic(nb, d, gi, gj, gk, nt, ny, nx) * big + hm
+        keys, ties, vals, size = _heap_push(keys, ties, vals, size, f, -1.0, s)
+    goal_state = -1
+    while size > 0:
+        s, size = _heap_pop(keys, ties, vals, size)
+        if closed[s]:
+            continue
+        closed[s] = True
+        v = s // 6
+        din = s % 6
+        if expanded < record:
+            order[expanded] = v
+        expanded += 1
+        if v == goal:
+            goal_state = s
+            break
+        gs = g[s]
+        moves = gs % big
+        for d in range(6):
+            nb = step(v, bits, d, nt, ny, nx)
+            if nb < 0:
+                continue
+            t = nb * 6 + d
+            if closed[t]:
+                continue
+            cost = gs + 1.0 + (0.0 if d == din else big)
+            if cost < g[t]:
+                g[t] = cost
+                came_dir[t] = din
+                hm = abs(nb % nx - gi) + abs((nb // nx) % ny - gj) + _wrap(nb // plane, gk, nt)
+                f = cost + _turn_heuristic(nb, d, gi, gj, gk, nt, ny, nx) * big + hm
+                keys, ties, vals, size = _heap_push(keys, ties, vals, size, f, -(moves + 1.0), t)
+    if goal_state < 0:
+        return np.empty(0, dtype=np.int64), -1, -1, expanded, order[: min(expanded, record)]
+    total = g[goal_state]
+    turns = int(total // big)
+    moves = int(total - turns * big)
+    path = np.empty(moves + 1, dtype=np.int64)
+    s = goal_state
+    for idx in range(moves, 0, -1):
+        v = s // 6
+        d = s % 6
+        path[idx] = v
+        back = d ^ 1  # the opposite direction: 0<->1, 2<->3, 4<->5
+        prev = _unsafe_step(v, back, nt, ny, nx)
+        s = prev * 6 + came_dir[s] if came_dir[s] >= 0 else prev * 6
+    path[0] = start
+    return path, turns, moves, expanded, order[: min(expanded, record)]
+
+
+@njit(cache=True)
+def _unsafe_step(flat, d, nt, ny, nx):
+    """The neighbour in direction ``d`` without checking the edge (for walking back a path)."""
+    plane = ny * nx
+    k = flat // plane
+    if d == 0:
+        return flat + 1
+    if d == 1:
+        return flat - 1
+    if d == 2:
+        return flat + nx
+    if d == 3:
+        return flat - nx
+    if d == 4:
+        return flat + plane if k + 1 < nt else flat - k * plane
+    return flat - plane if k > 0 else flat + (nt - 1) * plane
+
+
+@njit(cache=True)
+def directions_of(path, nt, ny, nx):
+    """The direction index of each move of a voxel sequence (-1 if two voxels are not neighbours)."""
+    plane = ny * nx
+    out = np.empty(max(path.shape[0] - 1, 0), dtype=np.int8)
+    for idx in range(path.shape[0] - 1):
+        out[idx] = -1
+        for d in range(6):
+            if _unsafe_step(path[idx], d, nt, ny, nx) == path[idx + 1]:
+                ii = path[idx] % nx
+                jj = (path[idx] // nx) % ny
+                if (d == 0 and ii == nx - 1) or (d == 1 and ii == 0) or (d == 2 and jj == ny - 1) or (d == 3 and jj == 0):
+                    continue
+                out[idx] = d
+                break
+    return out
+
+
+@njit(cache=True)
+def edges_free(path, bits, nt, ny, nx):
+    """True when every consecutive pair of ``path`` is joined by a free edge."""
+    for idx in range(path.shape[0] - 1):
+        ok = False
+        for d in range(6):
+            if step(path[idx], bits, d, nt, ny, nx) == path[idx + 1]:
+                ok = True
+                break
+        if not ok:
+            return False
+    return True

@@ -1,0 +1,124 @@
+"""The result every planner returns, and how it is derived from a voxel path.
+
+A path is a list of configurations ``[x, y, theta_deg]``; its *segments* are the
+maximal runs of moves in one direction; its *reconfigurations* are the changes of
+direction between consecutive moves (the paper's robot reconfigurations): a path of
+one straight segment has 0, and the first move is free.
+
+The result format is open for later robot kinds and planners: ``path`` holds
+configuration vectors of any length, and ``extra`` carries what a planner family
+wants to add (roadmap size, smoothing, robots ...).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, PrivateAttr
+
+from . import kernels
+from .cspace import CSpace
+from .grid import DIRECTIONS
+
+
+class Segment(BaseModel):
+    """A maximal straight move: ``moves`` steps in ``direction`` from ``start`` to ``end``."""
+
+    direction: str
+    moves: int
+    start: list[float]
+    end: list[float]
+
+
+class Metrics(BaseModel):
+    reconfigurations: int = 0
+    length: float = 0.0
+    rotation_deg: float = 0.0
+    moves: int = 0
+    time_ms: float = 0.0
+    expanded: int = 0
+    cost: float | None = None
+
+
+class PlanResult(BaseModel):
+    """What ``plan(problem, space, params)`` returns."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    planner: str
+    found: bool
+    reason: str | None = None
+    path: list[list[float]] = Field(default_factory=list)
+    segments: list[Segment] = Field(default_factory=list)
+    metrics: Metrics = Field(default_factory=Metrics)
+    verified: bool | None = None
+    verification: dict[str, Any] | None = None
+    expansion: list[list[int]] | None = None
+    extra: dict[str, Any] = Field(default_factory=dict)
+    _voxels: np.ndarray | None = PrivateAttr(default=None)
+
+    @property
+    def voxels(self) -> np.ndarray | None:
+        """The flat voxel indices of the path (None for planners that do not use the grid)."""
+        return self._voxels
+
+    def to_json(self, *, with_expansion: bool = False) -> dict:
+        data = self.model_dump(mode="json", exclude={"expansion"} if not with_expansion else set())
+        if not data.get("extra"):
+            data.pop("extra", None)
+        return data
+
+
+def not_found(planner: str, reason: str, *, time_ms: float = 0.0, expanded: int = 0) -> PlanResult:
+    return PlanResult(planner=planner, found=False, reason=reason, metrics=Metrics(time_ms=time_ms, expanded=expanded))
+
+
+def from_voxels(
+    planner: str,
+    space: CSpace,
+    voxels: np.ndarray,
+    *,
+    time_ms: float,
+    expanded: int,
+    cost: float | None = None,
+    expansion: np.ndarray | None = None,
+) -> PlanResult:
+    """Build a :class:`PlanResult` from a sequence of flat voxel indices."""
+    grid = space.grid
+    voxels = np.asarray(voxels, dtype=np.int64)
+    nt, ny, nx = grid.shape
+    k = voxels // (nx * ny)
+    j = (voxels // nx) % ny
+    i = voxels % nx
+    xs = grid.bounds[0] + (i + 0.5) * grid.resolution
+    ys = grid.bounds[1] + (j + 0.5) * grid.resolution
+    thetas = k * grid.theta_step_deg
+    path = np.column_stack([xs, ys, thetas]).round(9).tolist()
+    directions = kernels.directions_of(voxels, nt, ny, nx)
+    if np.any(directions < 0):
+        raise AssertionError(f"{planner}: consecutive path voxels are not neighbours")
+    segments: list[Segment] = []
+    start = 0
+    for index in range(1, len(directions) + 1):
+        if index == len(directions) or directions[index] != directions[start]:
+            segments.append(
+                Segment(direction=DIRECTIONS[directions[start]], moves=index - start, start=path[start], end=path[index])
+            )
+            start = index
+    translations = int(np.count_nonzero(directions < 4))
+    rotations = len(directions) - translations
+    metrics = Metrics(
+        reconfigurations=max(len(segments) - 1, 0),
+        length=translations * grid.resolution,
+        rotation_deg=rotations * grid.theta_step_deg,
+        moves=len(directions),
+        time_ms=time_ms,
+        expanded=expanded,
+        cost=cost,
+    )
+    result = PlanResult(planner=planner, found=True, path=path, segments=segments, metrics=metrics)
+    if expansion is not None:
+        result.expansion = [list(space.voxel(v)) for v in expansion]
+    result._voxels = voxels
+    return result

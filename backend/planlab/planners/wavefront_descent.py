@@ -1,0 +1,117 @@
+"""Greedy descents of the goal's wavefront: WRN, WPN, TCMR and TCLV.
+
+Paper: *Object Path Planner for the Box Pushing Problem*, sections 4.3, 4.4.1,
+4.4.2 and 5.1.  All four walk from the start voxel to the goal voxel, and every step
+goes to a neighbour (over a free edge) with a strictly smaller wavefront value, so
+each returns a path of exactly ``wavefront[start]`` moves: the shortest number of
+moves under the 6-neighbourhood, whatever its turns.
+
+Readings chosen where the paper is vague:
+
+* **WRN** picks uniformly among the decreasing neighbours, with a seeded generator
+  (``seed``), so a run can be repeated.
+* **WPN** takes the first decreasing neighbour in a fixed ``order`` (default the
+  paper's north, south, east, west, up, down: +y, -y, +x, -x, +θ, -θ).
+* **TCMR** ("reaching measure", 4.4.1): at a turning point every decreasing
+  direction is scored by the number of strictly decreasing free voxels that follow
+  in a straight line; the best is followed *to the end of that run* (not one step),
+  and the measure is taken again there.  Ties go to the earlier direction in
+  ``order``.
+* **TCLV** (4.4.2) is TCMR where a route that runs through a privileged layer
+  (default the 0/90/180/270° layers) has its score multiplied by ``bonus`` (the
+  paper's 11·2 = 22).  A translation in a privileged layer runs through it; a
+  rotation counts when one of the layers it reaches is privileged, and then it stops
+  at the first such layer, where "the reach measure is repeated".
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+from pydantic import Field
+
+from ..core import kernels
+from ..core.result import PlanResult, from_voxels, not_found
+from ._common import PAPER, OrderedParams, grid_args
+from .registry import PlannerSpec, register
+
+ROBOTS = ("point", "polygon")
+
+
+class WrnParams(OrderedParams):
+    seed: int = Field(0, ge=0, le=2**31 - 1, description="Seed of the random choice among decreasing neighbours.")
+
+
+class WpnParams(OrderedParams):
+    pass
+
+
+class TcmrParams(OrderedParams):
+    pass
+
+
+class TclvParams(OrderedParams):
+    privileged_deg: list[float] = Field(
+        default_factory=lambda: [0.0, 90.0, 180.0, 270.0],
+        max_length=3600,
+        description="Orientations (degrees) whose θ-layers are privileged; each marks the layer nearest to it.",
+    )
+    bonus: float = Field(2.0, ge=1.0, le=1000.0, description="Factor applied to the reach of a route through a privileged layer.")
+
+
+def _finish(planner_id, space, voxels, started, expanded) -> PlanResult:
+    return from_voxels(planner_id, space, voxels, time_ms=(time.perf_counter() - started) * 1000.0, expanded=expanded)
+
+
+def plan_wrn(problem, space, params: WrnParams) -> PlanResult:
+    started = time.perf_counter()
+    if reason := problem.unreachable_reason:
+        return not_found("wrn", reason)
+    bits, nt, ny, nx = grid_args(space)
+    voxels = kernels.descend(bits, problem.wavefront, problem.start_flat, nt, ny, nx, params.order_array(), True, params.seed)
+    return _finish("wrn", space, voxels, started, len(voxels))
+
+
+def plan_wpn(problem, space, params: WpnParams) -> PlanResult:
+    started = time.perf_counter()
+    if reason := problem.unreachable_reason:
+        return not_found("wpn", reason)
+    bits, nt, ny, nx = grid_args(space)
+    voxels = kernels.descend(bits, problem.wavefront, problem.start_flat, nt, ny, nx, params.order_array(), False, 0)
+    return _finish("wpn", space, voxels, started, len(voxels))
+
+
+def privileged_layers(theta_steps: int, degrees: list[float]) -> np.ndarray:
+    """Boolean mask of the θ-layers nearest to each of ``degrees``."""
+    mask = np.zeros(theta_steps, dtype=np.bool_)
+    for angle in degrees:
+        mask[int(round((angle % 360.0) / (360.0 / theta_steps))) % theta_steps] = True
+    return mask
+
+
+def _reach_plan(planner_id, problem, space, params, privileged, bonus) -> PlanResult:
+    started = time.perf_counter()
+    if reason := problem.unreachable_reason:
+        return not_found(planner_id, reason)
+    bits, nt, ny, nx = grid_args(space)
+    voxels = kernels.reach_descent(bits, problem.wavefront, problem.start_flat, nt, ny, nx, params.order_array(), privileged, bonus)
+    return _finish(planner_id, space, voxels, started, len(voxels))
+
+
+def plan_tcmr(problem, space, params: TcmrParams) -> PlanResult:
+    return _reach_plan("tcmr", problem, space, params, np.zeros(space.grid.nt, dtype=np.bool_), 1.0)
+
+
+def plan_tclv(problem, space, params: TclvParams) -> PlanResult:
+    return _reach_plan("tclv", problem, space, params, privileged_layers(space.grid.nt, params.privileged_deg), params.bonus)
+
+
+for _id, _title, _section, _optimises, _model, _plan in (
+    ("wrn", "Wavefront, random neighbour (WRN)", "4.3, 5.1", "moves (shortest in the 6-neighbourhood); turns not considered", WrnParams, plan_wrn),
+    ("wpn", "Wavefront, predefined neighbour order (WPN)", "4.3, 5.1", "moves (shortest in the 6-neighbourhood); turns not considered", WpnParams, plan_wpn),
+    ("tcmr", "Trajectory computation with reaching measure (TCMR)", "4.4.1", "reconfigurations, greedily, among shortest-move paths", TcmrParams, plan_tcmr),
+    ("tclv", "Trajectory computation with layer validation (TCLV)", "4.4.2", "reconfigurations, greedily, preferring privileged orientations", TclvParams, plan_tclv),
+):
+    register(PlannerSpec(id=_id, title=_title, paper=PAPER, section=_section, robot_kinds=ROBOTS,
+                         optimises=_optimises, params_model=_model, plan=_plan, family="wavefront_descent"))
