@@ -1,0 +1,207 @@
+"""A small typed REST client for planlab's API (used by scripts and the workbench).
+
+>>> client = Client("http://127.0.0.1:8000")                       # doctest: +SKIP
+>>> env = client.upload_environment("environments/a.json")        # doctest: +SKIP
+>>> job = client.submit(planners=["astar_rr"], environment_id=env["id"])  # doctest: +SKIP
+>>> client.wait(job["id"])["status"]                              # doctest: +SKIP
+'succeeded'
+>>> client.result(job["id"])["results"][0]["metrics"]             # doctest: +SKIP
+
+Every error the server answers becomes an :class:`ApiError` with the HTTP status and
+the server's ``{"error": {"code", "message", "field"}}``.
+"""
+
+from __future__ import annotations
+
+import json
+import pathlib
+import time
+from typing import Any, Iterator
+
+import httpx
+
+TERMINAL_STATUSES = frozenset({"succeeded", "failed", "cancelled"})
+
+
+class ApiError(Exception):
+    """An error answer of the API: ``status`` (HTTP), ``code``, ``message``, ``field``."""
+
+    def __init__(self, status: int, code: str, message: str, field: str | None = None):
+        self.status = status
+        self.code = code
+        self.message = message
+        self.field = field
+        super().__init__(f"{status} {code}: {message}")
+
+
+class Client:
+    """planlab API client; ``token`` is sent as ``Authorization: Bearer`` when given."""
+
+    def __init__(self, base_url: str, token: str | None = None, timeout: float = 30.0):
+        headers = {"Authorization": f"Bearer {token}"} if token else {}
+        self.base_url = base_url.rstrip("/")
+        self._http = httpx.Client(base_url=self.base_url, headers=headers, timeout=timeout)
+
+    def close(self) -> None:
+        self._http.close()
+
+    def __enter__(self) -> "Client":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    # -- plumbing -------------------------------------------------------------
+
+    def _request(self, method: str, path: str, **kwargs) -> httpx.Response:
+        try:
+            response = self._http.request(method, path, **kwargs)
+        except httpx.TimeoutException as error:
+            raise ApiError(0, "timeout", f"{method} {path}: {error}") from None
+        except httpx.TransportError as error:
+            raise ApiError(0, "unreachable", f"{method} {path}: {error}") from None
+        if response.status_code >= 400:
+            raise _api_error(response)
+        return response
+
+    def _json(self, method: str, path: str, **kwargs) -> Any:
+        return self._request(method, path, **kwargs).json()
+
+    # -- service --------------------------------------------------------------
+
+    def healthz(self) -> dict:
+        return self._json("GET", "/healthz")
+
+    def readyz(self) -> dict:
+        return self._json("GET", "/readyz")
+
+    def planners(self) -> list[dict]:
+        return self._json("GET", "/planners")
+
+    # -- environments ---------------------------------------------------------
+
+    def list_environments(self, offset: int = 0, limit: int = 50) -> dict:
+        return self._json("GET", "/environments", params={"offset": offset, "limit": limit})
+
+    def get_environment(self, env_id: str) -> dict:
+        return self._json("GET", f"/environments/{env_id}")
+
+    def upload_environment(self, environment: dict | str | pathlib.Path) -> dict:
+        """Store an environment: a dict is sent as JSON, a path as a multipart file upload."""
+        if isinstance(environment, dict):
+            return self._json("POST", "/environments", json=environment)
+        path = pathlib.Path(environment)
+        with path.open("rb") as handle:
+            return self._json("POST", "/environments", files={"file": (path.name, handle, "application/json")})
+
+    def update_environment(self, env_id: str, environment: dict, if_match: int | None = None) -> dict:
+        headers = {"If-Match": str(if_match)} if if_match is not None else {}
+        return self._json("PUT", f"/environments/{env_id}", json=environment, headers=headers)
+
+    def delete_environment(self, env_id: str) -> None:
+        self._request("DELETE", f"/environments/{env_id}")
+
+    # -- jobs -----------------------------------------------------------------
+
+    def submit(
+        self,
+        *,
+        planners: list[str],
+        environment_id: str | None = None,
+        environment: dict | None = None,
+        grid: dict | None = None,
+        queries: list[dict] | None = None,
+        params: dict | None = None,
+        cspace_mode: str = "exact",
+    ) -> dict:
+        body: dict[str, Any] = {"planners": planners, "cspace_mode": cspace_mode}
+        for key, value in (("environment_id", environment_id), ("environment", environment),
+                           ("grid", grid), ("queries", queries), ("params", params)):
+            if value is not None:
+                body[key] = value
+        return self._json("POST", "/jobs", json=body)
+
+    def job(self, job_id: str) -> dict:
+        return self._json("GET", f"/jobs/{job_id}")
+
+    def jobs(self, status: str | None = None, environment_id: str | None = None) -> list[dict]:
+        params = {k: v for k, v in (("status", status), ("environment_id", environment_id)) if v is not None}
+        return self._json("GET", "/jobs", params=params)["items"]
+
+    def wait(self, job_id: str, timeout: float = 300.0, poll: float = 0.2) -> dict:
+        """Poll until the job ends; returns the final job object (raises ApiError on timeout)."""
+        deadline = time.monotonic() + timeout
+        while True:
+            job = self.job(job_id)
+            if job["status"] in TERMINAL_STATUSES:
+                return job
+            if time.monotonic() > deadline:
+                raise ApiError(0, "timeout", f"job {job_id} still {job['status']} after {timeout:g} s")
+            time.sleep(poll)
+
+    def result(self, job_id: str) -> dict:
+        return self._json("GET", f"/jobs/{job_id}/result")
+
+    def cancel(self, job_id: str) -> dict:
+        return self._json("DELETE", f"/jobs/{job_id}")
+
+    def events(self, job_id: str) -> Iterator[dict]:
+        """The job's server-sent events, each a job object; ends with the job."""
+        with self._http.stream("GET", f"/jobs/{job_id}/events", timeout=None) as response:
+            if response.status_code >= 400:
+                response.read()
+                raise _api_error(response)
+            for line in response.iter_lines():
+                if line.startswith("data:"):
+                    yield json.loads(line[5:])
+
+    # -- benchmarks -----------------------------------------------------------
+
+    def submit_benchmark(
+        self,
+        *,
+        environment_ids: list[str] | None = None,
+        queries: int = 10,
+        seed: int = 0,
+        resolutions: list[float] | None = None,
+        theta_steps: int = 72,
+    ) -> dict:
+        body: dict[str, Any] = {"queries": queries, "seed": seed, "theta_steps": theta_steps}
+        if environment_ids is not None:
+            body["environment_ids"] = environment_ids
+        if resolutions is not None:
+            body["resolutions"] = resolutions
+        return self._json("POST", "/benchmarks", json=body)
+
+    # -- C-space --------------------------------------------------------------
+
+    def cspace_layer(
+        self, env_id: str, k: int, *, resolution: float | None = None, theta_steps: int | None = None,
+        format: str = "json",
+    ) -> dict | bytes:
+        """One θ-layer: run-length JSON (dict), or PNG bytes with ``format="png"``."""
+        params = _grid_params(resolution, theta_steps) | {"format": format}
+        response = self._request("GET", f"/environments/{env_id}/cspace/layers/{k}", params=params)
+        return response.content if format == "png" else response.json()
+
+    def cspace_summary(self, env_id: str, *, resolution: float | None = None, theta_steps: int | None = None) -> dict:
+        return self._json("GET", f"/environments/{env_id}/cspace/summary", params=_grid_params(resolution, theta_steps))
+
+    def wavefront_layer(
+        self, env_id: str, k: int, *, goal: tuple[float, float, float], resolution: float | None = None,
+        theta_steps: int | None = None,
+    ) -> dict:
+        params = _grid_params(resolution, theta_steps) | {"goal": ",".join(f"{v:g}" for v in goal)}
+        return self._json("GET", f"/environments/{env_id}/wavefront/layers/{k}", params=params)
+
+
+def _grid_params(resolution: float | None, theta_steps: int | None) -> dict:
+    return {k: v for k, v in (("resolution", resolution), ("theta_steps", theta_steps)) if v is not None}
+
+
+def _api_error(response: httpx.Response) -> ApiError:
+    try:
+        error = response.json()["error"]
+        return ApiError(response.status_code, error.get("code", "error"), error.get("message", ""), error.get("field"))
+    except (ValueError, KeyError, TypeError):
+        return ApiError(response.status_code, "http_error", response.text[:500] or response.reason_phrase)
