@@ -1,0 +1,443 @@
+"""The service: environments, jobs and C-spaces over the store, the cache and an executor.
+
+Job lifecycle: ``submit`` validates the request completely (so that a job that is
+accepted can only fail for reasons of its run), commits the job row as ``queued``
+and only then hands the tasks to the executor, so a ``202`` is never answered for a
+job the store does not hold.  The executor's events move the job to ``running`` and
+to ``succeeded`` or ``failed``; a watchdog fails jobs over their time limit; on
+start-up, jobs a crash left ``queued`` or ``running`` are submitted again.
+
+C-space layers and wavefronts are computed by the executor as jobs of kind
+``cspace`` that the request waits for; their results land in the C-space cache (and
+an in-memory LRU for wavefronts), so the next request for the same grid is served
+without the pool.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import threading
+import time
+import zlib
+from collections import OrderedDict
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..core import cspace as cspace_module
+from ..core.cspace import CSpace
+from ..core.environment import Environment, parse_environment
+from ..core.errors import InvalidInput
+from ..core.grid import Grid, make_grid
+from ..pipeline import run_plan
+from . import tasks as task_functions
+from .cache import CSpaceCache
+from .errors import NotFound, ServiceError, TooBusy, TooLarge, Unavailable, refine
+from .executors import Executor, Task, make_executor
+from .settings import Settings
+from .store import TERMINAL, Store, now
+
+log = logging.getLogger("planlab.service")
+#: Jobs that crashed the service this many times are not resubmitted again.
+MAX_ATTEMPTS = 3
+PROGRESS_WRITE_INTERVAL_S = 0.2
+
+
+@dataclass
+class _Active:
+    """What the service remembers of a job between its submission and its end."""
+
+    kind: str
+    tasks: int
+    submitted: float = field(default_factory=time.monotonic)
+    started: float | None = None
+    outputs: dict[int, dict] = field(default_factory=dict)
+    last_write: float = 0.0
+    done: threading.Event = field(default_factory=threading.Event)
+
+
+class _Validated(Exception):
+    """Raised by the first progress report of a dry run: everything before it passed."""
+
+
+def _stop_after_validation(fraction: float, message: str) -> None:
+    raise _Validated
+
+
+class Service:
+    def __init__(self, settings: Settings | None = None, executor: Executor | None = None):
+        self.settings = settings or Settings.from_env()
+        self.settings.data_dir.mkdir(parents=True, exist_ok=True)
+        self.store = Store(self.settings.url)
+        self.cache = CSpaceCache(self.settings.cache_dir)
+        self.executor = executor or make_executor(self.settings.executor, self.settings.workers)
+        self._active: dict[str, _Active] = {}
+        self._sync_outputs: dict[str, dict] = {}
+        self._wavefronts: OrderedDict[tuple, np.ndarray] = OrderedDict()
+        self._lock = threading.Lock()
+        self._stopping = threading.Event()
+        self._watchdog: threading.Thread | None = None
+
+    # -- lifecycle ------------------------------------------------------------
+
+    def start(self) -> "Service":
+        self.executor.start(self)
+        self.resubmit_unfinished()
+        self._watchdog = threading.Thread(target=self._watch_time_limits, name="planlab-watchdog", daemon=True)
+        self._watchdog.start()
+        return self
+
+    def stop(self) -> None:
+        self._stopping.set()
+        self.executor.shutdown()
+        self.store.close()
+
+    def resubmit_unfinished(self) -> int:
+        """Submit again the jobs a crash left queued or running; returns how many."""
+        count = 0
+        for job in self.store.unfinished_jobs():
+            if job["attempts"] >= MAX_ATTEMPTS:
+                self.store.transition(job["id"], status="failed", finished_at=now(), message="abandoned",
+                                      error={"code": "abandoned", "field": None,
+                                             "message": f"the service stopped {MAX_ATTEMPTS} times while running this job"})
+                continue
+            self.store.requeue(job["id"])
+            request = self.store.job_request(job["id"])
+            self._enqueue(job["id"], job["kind"], self._tasks(job["kind"], request))
+            count += 1
+        if count:
+            log.info("resubmitted %d unfinished jobs", count)
+        return count
+
+    def ready(self) -> dict:
+        try:
+            self.store.ping()
+            database = "ok"
+        except Exception as error:  # reported, not raised: this is the readiness probe
+            database = f"unreachable: {type(error).__name__}"
+        try:
+            executor = self.executor.status()
+        except Exception as error:
+            executor = {"kind": getattr(self.executor, "kind", "?"), "workers": 0, "error": type(error).__name__}
+        ok = database == "ok" and executor.get("workers", 0) > 0
+        return {"status": "ok" if ok else "unavailable", "database": database, "executor": executor}
+
+    # -- environments ---------------------------------------------------------
+
+    def parse(self, data) -> Environment:
+        try:
+            return parse_environment(data, max_vertices=self.settings.max_vertices)
+        except InvalidInput as error:
+            raise refine(error) from None
+
+    def create_environment(self, data) -> dict:
+        return self.store.create_environment(self.parse(data).to_json())
+
+    def update_environment(self, env_id: str, data, if_match: int | None = None) -> dict:
+        document = self.parse(data).to_json()
+        return self.store.update_environment(env_id, document, if_match)
+
+    def get_environment(self, env_id: str) -> dict:
+        return self.store.get_environment(env_id)
+
+    def list_environments(self, offset: int, limit: int) -> dict:
+        items, total = self.store.list_environments(offset, limit)
+        return {"items": items, "total": total, "offset": offset, "limit": limit}
+
+    def delete_environment(self, env_id: str) -> None:
+        self.store.delete_environment(env_id)
+
+    def load_directory(self, directory: Path) -> int:
+        """Store every ``*.json`` environment of ``directory`` (skipping invalid files, with a warning)."""
+        count = 0
+        for path in sorted(Path(directory).glob("*.json")):
+            try:
+                self.create_environment(json.loads(path.read_text()))
+                count += 1
+            except (ServiceError, ValueError) as error:
+                log.warning("skipping %s: %s", path.name, error)
+        return count
+
+    # -- jobs -----------------------------------------------------------------
+
+    def submit_plan(
+        self,
+        *,
+        planners: list[str],
+        environment_id: str | None = None,
+        environment: dict | None = None,
+        resolution: float | None = None,
+        theta_steps: int | None = None,
+        queries: list[dict] | None = None,
+        params: dict | None = None,
+        mode: str = "exact",
+    ) -> dict:
+        if (environment_id is None) == (environment is None):
+            raise ServiceError("give exactly one of environment_id and environment", "environment", "invalid_input")
+        if queries and len(queries) > self.settings.max_queries:
+            raise TooLarge(f"{len(queries)} queries, over the limit of {self.settings.max_queries}", "queries")
+        revision = None
+        if environment_id is not None:
+            stored = self.store.get_environment(environment_id)
+            env, revision = self.parse(stored["environment"]), stored["revision"]
+        else:
+            env = self.parse(environment)
+        request = {
+            "environment": env.to_json(),
+            "planners": list(planners),
+            "resolution": resolution,
+            "theta_steps": theta_steps,
+            "queries": [{"start": list(q["start"]), "goal": list(q["goal"])} for q in queries] if queries else None,
+            "params": params or {},
+            "mode": mode,
+            "max_voxels": self.settings.max_voxels,
+        }
+        self._validate_plan(env, request)
+        return self._submit("plan", request, environment_id, revision)
+
+    def _validate_plan(self, env: Environment, request: dict) -> None:
+        # run_plan checks planners, params, grid size and every query before its first
+        # progress report; stopping there validates with exactly the rules of the run.
+        queries = [(q["start"], q["goal"]) for q in request["queries"]] if request["queries"] else None
+        try:
+            run_plan(env, request["planners"], resolution=request["resolution"], theta_steps=request["theta_steps"],
+                     queries=queries, params=request["params"], mode=request["mode"],
+                     max_voxels=request["max_voxels"], progress=_stop_after_validation)
+        except _Validated:
+            return
+        except InvalidInput as error:
+            raise refine(error) from None
+
+    def submit_benchmark(
+        self, *, environment_ids: list[str] | None, queries: int, seed: int, resolutions: list[float] | None,
+        theta_steps: int,
+    ) -> dict:
+        try:
+            from .. import bench
+        except ImportError:
+            raise Unavailable("the benchmark module (planlab.bench) is not installed", None, "not_available") from None
+        if environment_ids is None:
+            environment_ids = [e["id"] for e in self.store.list_environments(0, 1000)[0]]
+        if not environment_ids:
+            raise ServiceError("no environments to benchmark: upload one first", "environment_ids", "invalid_input")
+        environments = [self.parse(self.store.get_environment(env_id)["environment"]) for env_id in environment_ids]
+        options = {"queries": queries, "seed": seed, "theta_steps": theta_steps}
+        if resolutions:
+            options["resolutions"] = list(resolutions)
+        try:
+            bench_tasks = bench.make_tasks(environments, **options)
+        except InvalidInput as error:
+            raise refine(error) from None
+        request = {"tasks": bench_tasks, "environment_ids": environment_ids, **options}
+        return self._submit("benchmark", request, environment_ids[0] if len(environment_ids) == 1 else None, None)
+
+    def _check_capacity(self) -> None:
+        try:
+            workers = self.executor.status().get("workers", 0)
+        except Exception:
+            workers = 0
+        if workers <= 0:
+            raise Unavailable(f"the {self.executor.kind} executor has no workers", None)
+        queued = self.store.count_jobs(("queued",))
+        if queued >= self.settings.max_queued_jobs:
+            raise TooBusy(f"{queued} jobs are queued, the limit is {self.settings.max_queued_jobs}; retry later", None)
+
+    def _submit(self, kind: str, request: dict, environment_id: str | None, revision: int | None) -> dict:
+        self._check_capacity()
+        job = self.store.create_job(kind, request, environment_id, revision)  # committed before anyone answers 202
+        self._enqueue(job["id"], kind, self._tasks(kind, request))
+        return job
+
+    def _tasks(self, kind: str, request: dict) -> list[Task]:
+        # Local workers share this process's cache directory; Dask workers use their own PLANLAB_DATA_DIR.
+        cache_dir = str(self.settings.cache_dir.resolve()) if self.executor.kind == "local" else None
+        if kind == "benchmark":
+            return [("bench", {"task": task}) for task in request["tasks"]]
+        if kind == "cspace":
+            return [(request["task"], request | {"cache_dir": cache_dir})]
+        return [("plan", request | {"cache_dir": cache_dir})]
+
+    def _enqueue(self, job_id: str, kind: str, tasks: list[Task]) -> None:
+        with self._lock:
+            self._active[job_id] = _Active(kind=kind, tasks=len(tasks))
+        self.executor.submit(job_id, tasks)
+
+    def get_job(self, job_id: str) -> dict:
+        return self.store.get_job(job_id)
+
+    def list_jobs(self, status: str | None = None, environment_id: str | None = None, offset: int = 0,
+                  limit: int = 100) -> dict:
+        items, total = self.store.list_jobs(status, environment_id, offset, limit)
+        return {"items": items, "total": total, "offset": offset, "limit": limit}
+
+    def result(self, job_id: str) -> dict:
+        job = self.store.get_job(job_id)
+        document = self.store.result(job_id)
+        if document is None:
+            raise ServiceError(f"job {job_id} is {job['status']}: it has no result", "job_id", "no_result")
+        return document
+
+    def cancel(self, job_id: str) -> dict:
+        job = self.store.get_job(job_id)
+        if job["status"] in TERMINAL:
+            return job
+        self.executor.cancel(job_id)
+        if self.store.transition(job_id, status="cancelled", message="cancelled", finished_at=now()):
+            self._forget(job_id)
+        return self.store.get_job(job_id)
+
+    def wait(self, job_id: str, timeout: float) -> dict:
+        with self._lock:
+            active = self._active.get(job_id)
+        if active is not None:
+            active.done.wait(timeout)
+        return self.store.get_job(job_id)
+
+    # -- C-space --------------------------------------------------------------
+
+    def _environment_and_grid(self, env_id: str, resolution, theta_steps) -> tuple[dict, Environment, Grid]:
+        stored = self.store.get_environment(env_id)
+        env = self.parse(stored["environment"])
+        try:
+            grid = make_grid(env, resolution, theta_steps, max_voxels=self.settings.max_voxels)
+        except InvalidInput as error:
+            raise refine(error) from None
+        return stored, env, grid
+
+    def cspace(self, env_id: str, resolution=None, theta_steps=None, mode: str = "exact") -> tuple[CSpace, dict]:
+        """The C-space of a stored environment (from the cache, else built by the pool) and its summary."""
+        stored, env, grid = self._environment_and_grid(env_id, resolution, theta_steps)
+        key = cspace_module.content_key(env, grid, mode)
+        space = self.cache.get(key, grid)
+        status = "hit"
+        if space is None:
+            request = self._cspace_request(stored, env, "cspace", resolution, theta_steps, mode)
+            output = self._run_sync(request, env_id, stored["revision"])
+            space = self.cache.get(key, grid)
+            if space is None:
+                raise Unavailable("the C-space was built but could not be read from the cache", None, "cache_error")
+            status = output["summary"]["cache"]
+        summary = task_functions.summary(space, status)
+        summary.update(environment_id=env_id, revision=stored["revision"])
+        return space, summary
+
+    def wavefront(self, env_id: str, goal: tuple[float, float, float], resolution=None, theta_steps=None,
+                  mode: str = "exact") -> np.ndarray:
+        """The wavefront ``[theta, y, x]`` of ``goal`` over a stored environment's C-space."""
+        stored, env, grid = self._environment_and_grid(env_id, resolution, theta_steps)
+        memory_key = (cspace_module.content_key(env, grid, mode), grid.voxel_of(goal))
+        with self._lock:
+            if memory_key in self._wavefronts:
+                self._wavefronts.move_to_end(memory_key)
+                return self._wavefronts[memory_key]
+        request = self._cspace_request(stored, env, "wavefront", resolution, theta_steps, mode) | {"goal": list(goal)}
+        output = self._run_sync(request, env_id, stored["revision"])
+        values = np.frombuffer(zlib.decompress(output["values"]), dtype=np.int32).reshape(output["shape"])
+        with self._lock:
+            self._wavefronts[memory_key] = values
+            while len(self._wavefronts) > 4:
+                self._wavefronts.popitem(last=False)
+        return values
+
+    def _cspace_request(self, stored: dict, env: Environment, task: str, resolution, theta_steps, mode) -> dict:
+        return {"task": task, "environment": env.to_json(), "resolution": resolution, "theta_steps": theta_steps,
+                "mode": mode, "max_voxels": self.settings.max_voxels}
+
+    def _run_sync(self, request: dict, env_id: str, revision: int) -> dict:
+        job = self._submit("cspace", request, env_id, revision)
+        final = self.wait(job["id"], self.settings.sync_wait_s)
+        with self._lock:
+            output = self._sync_outputs.pop(job["id"], None)
+        if final["status"] == "succeeded" and output is not None:
+            return output
+        if final["status"] in ("queued", "running"):
+            self.cancel(job["id"])
+            raise Unavailable(f"the pool did not compute this within {self.settings.sync_wait_s:g} s", None, "timeout")
+        error = final.get("error") or {"code": "failed", "message": f"job {final['status']}", "field": None}
+        if error["code"] == "invalid_input":
+            raise ServiceError(error["message"], error["field"], "invalid_input")
+        raise Unavailable(error["message"], error["field"], error["code"])
+
+    # -- executor events (called from the executor's threads) ----------------
+
+    def started(self, job_id: str) -> None:
+        with self._lock:
+            active = self._active.get(job_id)
+            if active is not None and active.started is None:
+                active.started = time.monotonic()
+        self.store.transition(job_id, only_from=("queued",), status="running", started_at=now(), message="running")
+
+    def progress(self, job_id: str, index: int, fraction: float, message: str) -> None:
+        with self._lock:
+            active = self._active.get(job_id)
+            if active is None:
+                return
+            moment = time.monotonic()
+            if moment - active.last_write < PROGRESS_WRITE_INTERVAL_S:
+                return
+            active.last_write = moment
+            overall = (len(active.outputs) + min(max(fraction, 0.0), 1.0)) / active.tasks
+        self.store.transition(job_id, only_from=("running",), progress=round(overall, 4), message=message[:500])
+
+    def task_done(self, job_id: str, index: int, output: dict) -> None:
+        with self._lock:
+            active = self._active.get(job_id)
+            if active is None:
+                return
+            active.outputs[index] = output
+            complete = len(active.outputs) == active.tasks
+        if not complete:
+            self.store.transition(job_id, only_from=("running",), progress=round(len(active.outputs) / active.tasks, 4),
+                                  message=f"{len(active.outputs)} of {active.tasks} tasks done")
+            return
+        try:
+            document, message = self._document(job_id, active)
+        except Exception as error:  # a bug in summarising: the job fails, the service stays up
+            log.exception("could not finish job %s", job_id)
+            self.failed(job_id, "task_failed", f"{type(error).__name__}: {error}")
+            return
+        timings = {"queued": round(((active.started or time.monotonic()) - active.submitted) * 1000.0, 3),
+                   "run": round((time.monotonic() - (active.started or active.submitted)) * 1000.0, 3)}
+        timings.update(document.get("timings_ms", {}) if active.kind == "plan" else {})
+        self.store.finish(job_id, document, timings, message)
+        self._forget(job_id)
+
+    def _document(self, job_id: str, active: _Active) -> tuple[dict, str]:
+        outputs = [active.outputs[i] for i in range(active.tasks)]
+        if active.kind == "plan":
+            found = sum(1 for r in outputs[0]["results"] if r["found"])
+            return outputs[0], f"done: {found} of {len(outputs[0]['results'])} found a path"
+        if active.kind == "benchmark":
+            from .. import bench
+
+            return bench.summarise(outputs), f"done: {len(outputs)} tasks"
+        output = outputs[0]
+        with self._lock:
+            self._sync_outputs[job_id] = output
+        if "blob" in output:
+            self.cache.put_blob(output["summary"]["key"], output["blob"])
+            return output["summary"], "C-space ready"
+        return {"shape": output["shape"], "goal_voxel": output["goal_voxel"], "cache": output["cache"]}, "wavefront ready"
+
+    def failed(self, job_id: str, code: str, message: str, field: str | None = None) -> None:
+        self.store.transition(job_id, status="failed", message=message[:500], finished_at=now(),
+                              error={"code": code, "message": message, "field": field})
+        self._forget(job_id)
+
+    def _forget(self, job_id: str) -> None:
+        with self._lock:
+            active = self._active.pop(job_id, None)
+        if active is not None:
+            active.done.set()
+
+    def _watch_time_limits(self) -> None:
+        limit = self.settings.job_timeout_s
+        while not self._stopping.wait(0.2):
+            moment = time.monotonic()
+            with self._lock:
+                late = [job_id for job_id, a in self._active.items() if a.started and moment - a.started > limit]
+            for job_id in late:
+                self.executor.cancel(job_id)
+                self.failed(job_id, "timeout", f"the job ran over its time limit of {limit:g} s (PLANLAB_JOB_TIMEOUT_S)")

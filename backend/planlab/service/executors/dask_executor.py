@@ -1,0 +1,102 @@
+"""The Dask executor: the same tasks on an existing ``distributed`` cluster.
+
+Every task of a job becomes one Dask future, so a benchmark's tasks spread over the
+cluster's workers.  Workers need planlab installed; for the C-space file cache they
+read ``PLANLAB_DATA_DIR`` (share it as a volume), otherwise they keep C-spaces in
+memory only.  Dask cannot interrupt a running task: cancelling drops the job's
+futures and its late results are ignored.  A worker that dies is Dask's to handle: it
+reruns the task elsewhere and, after repeated deaths, the job fails with the reason.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+
+from . import Events, Task
+
+log = logging.getLogger("planlab.service")
+
+
+def run_remote(name: str, payload: dict) -> dict:
+    """What a Dask worker runs (importable by name, so workers need only planlab installed)."""
+    from .. import tasks
+
+    return tasks.run(name, payload, lambda fraction, message: None)
+
+
+class DaskExecutor:
+    kind = "dask"
+
+    def __init__(self, address: str, connect_timeout: float = 10.0):
+        self.address = address
+        self.connect_timeout = connect_timeout
+        self._client = None
+        self._events: Events | None = None
+        self._futures: dict[str, list] = {}
+        self._lock = threading.Lock()
+
+    def start(self, events: Events) -> None:
+        from distributed import Client
+
+        self._events = events
+        self._client = Client(self.address, timeout=self.connect_timeout, set_as_default=False)
+
+    def submit(self, job_id: str, tasks: list[Task]) -> None:
+        futures = [
+            self._client.submit(run_remote, name, payload, key=f"planlab-{job_id}-{index}", pure=False)
+            for index, (name, payload) in enumerate(tasks)
+        ]
+        with self._lock:
+            self._futures[job_id] = futures
+        self._events.started(job_id)
+        for index, future in enumerate(futures):
+            future.add_done_callback(lambda done, index=index: self._finished(job_id, index, done))
+
+    def _finished(self, job_id: str, index: int, future) -> None:
+        from ...core.errors import InvalidInput
+
+        with self._lock:
+            if job_id not in self._futures:
+                return  # cancelled or already failed
+        if future.cancelled():
+            return
+        try:
+            output = future.result()
+        except InvalidInput as error:
+            self._fail(job_id, "invalid_input", str(error), error.field)
+        except MemoryError:
+            self._fail(job_id, "out_of_memory", "the Dask worker ran out of memory")
+        except Exception as error:
+            code = "worker_died" if type(error).__name__ == "KilledWorker" else "task_failed"
+            self._fail(job_id, code, f"{type(error).__name__}: {error}")
+        else:
+            with self._lock:
+                futures = self._futures.get(job_id)
+                if futures is not None and all(f.done() for f in futures):
+                    del self._futures[job_id]
+            self._events.task_done(job_id, index, output)
+
+    def _fail(self, job_id: str, code: str, message: str, field: str | None = None) -> None:
+        self.cancel(job_id)
+        self._events.failed(job_id, code, message, field)
+
+    def cancel(self, job_id: str) -> None:
+        with self._lock:
+            futures = self._futures.pop(job_id, [])
+        if futures and self._client is not None:
+            try:
+                self._client.cancel(futures)
+            except Exception:  # the cluster may be gone; the job is over for us anyway
+                log.warning("could not cancel the Dask futures of job %s", job_id)
+
+    def status(self) -> dict:
+        info = self._client.scheduler_info(n_workers=-1) if self._client is not None else {"workers": {}}
+        workers = info.get("workers", {})
+        return {"kind": self.kind, "address": self.address, "workers": len(workers),
+                "threads": sum(w.get("nthreads", 0) for w in workers.values())}
+
+    def shutdown(self) -> None:
+        if self._client is not None:
+            self._client.close()
+            self._client = None

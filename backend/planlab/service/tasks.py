@@ -1,0 +1,110 @@
+"""The units of work an executor runs: pure functions of a JSON-like payload.
+
+They run in a worker process (local pool) or on a Dask worker, so they take
+everything they need from the payload (the environment is a copy, the C-space cache
+a directory path) and return picklable values.  ``progress(fraction, message)`` may
+raise to stop the work.
+"""
+
+from __future__ import annotations
+
+import os
+import threading
+import zlib
+from typing import Callable
+
+import numpy as np
+
+from ..core.cspace import CSpace
+from ..core.environment import parse_environment
+from ..core.grid import make_grid
+from ..core.problem import make_problem
+from .cache import CSpaceCache, pack
+
+Progress = Callable[[float, str], None]
+
+_caches: dict[str | None, CSpaceCache] = {}
+_caches_lock = threading.Lock()
+
+
+def worker_cache(directory: str | None) -> CSpaceCache:
+    """This process's cache for ``directory`` (default: ``$PLANLAB_DATA_DIR/cspace``, else memory only)."""
+    if directory is None and os.environ.get("PLANLAB_DATA_DIR"):
+        directory = os.path.join(os.environ["PLANLAB_DATA_DIR"], "cspace")
+    with _caches_lock:
+        if directory not in _caches:
+            _caches[directory] = CSpaceCache(directory)
+        return _caches[directory]
+
+
+def _space(payload: dict):
+    env = parse_environment(payload["environment"])
+    grid = make_grid(env, payload.get("resolution"), payload.get("theta_steps"),
+                     max_voxels=payload.get("max_voxels", 50_000_000))
+    space, status = worker_cache(payload.get("cache_dir")).get_or_build(env, grid, payload.get("mode", "exact"))
+    return env, space, status
+
+
+def plan(payload: dict, progress: Progress) -> dict:
+    """One planning job: the ``planlab plan --json`` document."""
+    from ..pipeline import run_plan
+
+    env = parse_environment(payload["environment"])
+    cache = worker_cache(payload.get("cache_dir"))
+    queries = [(q["start"], q["goal"]) for q in payload["queries"]] if payload.get("queries") else None
+    return run_plan(
+        env, payload["planners"], resolution=payload.get("resolution"), theta_steps=payload.get("theta_steps"),
+        queries=queries, params=payload.get("params") or {}, mode=payload.get("mode", "exact"),
+        max_voxels=payload.get("max_voxels", 50_000_000), provider=cache.get_or_build, progress=progress,
+    )
+
+
+def cspace(payload: dict, progress: Progress) -> dict:
+    """Build (or load) a C-space; returns its summary and its packed file bytes for the API's cache."""
+    progress(0.0, "building C-space")
+    env, space, status = _space(payload)
+    return {"summary": summary(space, status), "blob": pack(space)}
+
+
+def wavefront(payload: dict, progress: Progress) -> dict:
+    """The wavefront of ``goal`` over the whole C-space, zlib-compressed int32 ``[theta, y, x]``."""
+    progress(0.0, "building C-space")
+    env, space, status = _space(payload)
+    progress(0.5, "wavefront")
+    problem = make_problem(env, space, None, payload["goal"])
+    values = np.ascontiguousarray(problem.wavefront.reshape(space.grid.shape), dtype=np.int32)
+    return {"shape": list(values.shape), "values": zlib.compress(values.tobytes(), 1), "cache": status,
+            "goal_voxel": list(problem.goal_voxel)}
+
+
+def bench_task(payload: dict, progress: Progress) -> dict:
+    """One benchmark task (an environment at one resolution), as :func:`planlab.bench.run_task`."""
+    from .. import bench
+
+    return bench.run_task(payload["task"])
+
+
+def summary(space: CSpace, cache_status: str) -> dict:
+    grid = space.grid
+    return {
+        "key": space.key,
+        "mode": space.mode,
+        "grid": grid.to_json(),
+        "bounds": list(grid.bounds),
+        "theta_deg": [grid.theta_of(k) for k in range(grid.nt)],
+        "free_fraction": space.free_fraction(),
+        "build_ms": round(space.build_ms, 3),
+        "cache": cache_status,
+    }
+
+
+TASKS: dict[str, Callable[[dict, Progress], dict]] = {
+    "plan": plan,
+    "cspace": cspace,
+    "wavefront": wavefront,
+    "bench": bench_task,
+}
+
+
+def run(name: str, payload: dict, progress: Progress) -> dict:
+    return TASKS[name](payload, progress)
