@@ -300,10 +300,33 @@ def step(flat, bits, d, nt, ny, nx):
     return other if not (bits[other] & EDGE_T) else -1
 
 
+@njit(cache=True, inline="always")
+def neighbours(flat, bits, nt, ny, nx, out):
+    """Fill ``out[d]`` with the neighbour in direction d over a free edge, or -1 (one decode)."""
+    plane = ny * nx
+    i = flat % nx
+    rest = flat // nx
+    j = rest % ny
+    k = rest // ny
+    b = bits[flat]
+    out[0] = flat + 1 if not (b & EDGE_X) else -1
+    out[1] = flat - 1 if i > 0 and not (bits[flat - 1] & EDGE_X) else -1
+    out[2] = flat + nx if not (b & EDGE_Y) else -1
+    out[3] = flat - nx if j > 0 and not (bits[flat - nx] & EDGE_Y) else -1
+    if nt > 1:
+        out[4] = (flat + plane if k + 1 < nt else flat - k * plane) if not (b & EDGE_T) else -1
+        down = flat - plane if k > 0 else flat + (nt - 1) * plane
+        out[5] = down if not (bits[down] & EDGE_T) else -1
+    else:
+        out[4] = -1
+        out[5] = -1
+
+
 @njit(cache=True)
 def wavefront(bits, goal, nt, ny, nx):
     """Breadth-first distance (moves) from ``goal`` over free edges; -1 where unreachable."""
     n = bits.shape[0]
+    plane = ny * nx
     dist = np.full(n, UNREACHED, dtype=np.int32)
     if bits[goal] & VOXEL:
         return dist
@@ -312,15 +335,41 @@ def wavefront(bits, goal, nt, ny, nx):
     tail = 1
     queue[0] = goal
     dist[goal] = 0
+    last_layer = (nt - 1) * plane
     while head < tail:
         cur = queue[head]
         head += 1
         dn = dist[cur] + 1
-        for d in range(6):
-            nb = step(cur, bits, d, nt, ny, nx)
-            if nb >= 0 and dist[nb] == UNREACHED:
-                dist[nb] = dn
-                queue[tail] = nb
+        b = bits[cur]
+        i = cur % nx
+        j = (cur // nx) % ny
+        layer = cur - cur % plane
+        if not (b & EDGE_X) and dist[cur + 1] < 0:
+            dist[cur + 1] = dn
+            queue[tail] = cur + 1
+            tail += 1
+        if i > 0 and not (bits[cur - 1] & EDGE_X) and dist[cur - 1] < 0:
+            dist[cur - 1] = dn
+            queue[tail] = cur - 1
+            tail += 1
+        if not (b & EDGE_Y) and dist[cur + nx] < 0:
+            dist[cur + nx] = dn
+            queue[tail] = cur + nx
+            tail += 1
+        if j > 0 and not (bits[cur - nx] & EDGE_Y) and dist[cur - nx] < 0:
+            dist[cur - nx] = dn
+            queue[tail] = cur - nx
+            tail += 1
+        if nt > 1:
+            up = cur + plane if layer < last_layer else cur - layer
+            if not (b & EDGE_T) and dist[up] < 0:
+                dist[up] = dn
+                queue[tail] = up
+                tail += 1
+            down = cur - plane if layer > 0 else cur + last_layer
+            if not (bits[down] & EDGE_T) and dist[down] < 0:
+                dist[down] = dn
+                queue[tail] = down
                 tail += 1
     return dist
 
@@ -589,6 +638,7 @@ def astar_distance(bits, start, goal, nt, ny, nx, w_move, w_turn, record):
     keys, ties, vals, size = _heap_push(keys, ties, vals, size, h0, 0.0, start)
     expanded = 0
     found = False
+    nbs = np.empty(6, dtype=np.int64)
     while size > 0:
         cur, size = _heap_pop(keys, ties, vals, size)
         if closed[cur]:
@@ -600,8 +650,9 @@ def astar_distance(bits, start, goal, nt, ny, nx, w_move, w_turn, record):
         if cur == goal:
             found = True
             break
+        neighbours(cur, bits, nt, ny, nx, nbs)
         for d in range(6):
-            nb = step(cur, bits, d, nt, ny, nx)
+            nb = nbs[d]
             if nb < 0 or closed[nb]:
                 continue
             cost = g[cur] + (w_move if d < 4 else w_turn)
@@ -626,120 +677,133 @@ def astar_distance(bits, start, goal, nt, ny, nx, w_move, w_turn, record):
 
 
 @njit(cache=True)
-def _turn_heuristic(v, din, gi, gj, gk, nt, ny, nx):
-    """Admissible, consistent lower bound on the reconfigurations still needed.
-
-    Every axis on which ``v`` differs from the goal needs a segment of its own; the
-    segment under way (``din``) saves one change if it runs along such an axis toward
-    the goal (either way round for θ).  ``din`` = -1 before the first move, which is free.
-    """
-    plane = ny * nx
-    i = v % nx
-    j = (v // nx) % ny
-    k = v // plane
-    differing = (i != gi) + (j != gj) + (k != gk)
-    if differing == 0:
-        return 0
-    toward = din < 0
-    if din == 0 and gi > i:
-        toward = True
-    elif din == 1 and gi < i:
-        toward = True
-    elif din == 2 and gj > j:
-        toward = True
-    elif din == 3 and gj < j:
-        toward = True
-    elif din >= 4 and k != gk:
-        toward = True
-    return differing - 1 if toward else differing
-
-
-@njit(cache=True)
 def astar_turns(bits, start, goal, nt, ny, nx, record):
-    """A* whose cost is (reconfigurations, moves) in lexicographic order (A*RR).
+    """Fewest reconfigurations, then fewest moves (A*RR), by a lexicographic bucket search.
 
-    The state is the voxel and the direction of the move that entered it, so the
-    search may leave the goal's wavefront basin (move away from the goal) when that
-    saves turns.  The first move is free.  Costs are encoded as
-    ``turns * BIG + moves`` with ``BIG`` above any move count.
-    Returns ``(voxel sequence, turns, moves, expanded, expansion order[:record])``.
+    The state is (voxel, direction of the move that entered it), so the search may
+    leave the goal's wavefront basin — move the box away from the goal — when that
+    saves turns.  The first move is free.  States are settled level by level
+    (level = reconfigurations so far; going straight stays in the level, turning
+    moves to the next), and within a level in order of moves (seeds sorted, straight
+    extensions in a FIFO, merged), which is Dijkstra's order for the cost
+    (turns, moves).  The first goal state settled is therefore optimal.
+
+    Dominance prunes the six-fold state space: once voxel v is settled at level L0
+    with m0 moves, a state (v, d') at level >= L0 + 1 with >= m0 moves is never
+    needed — turning out of the settled state costs the same turn its straight
+    continuation would, with no more moves — so it is not queued.
+    Returns ``(voxel sequence, turns, moves, states settled, expansion order[:record])``.
     """
     n = bits.shape[0]
-    plane = ny * nx
-    big = float(2 * n + 2)
     states = n * 6
-    g = np.full(states, np.inf)
-    closed = np.zeros(states, dtype=np.bool_)
-    came_dir = np.full(states, -2, dtype=np.int8)  # -1: entered from the start
+    moves_of = np.full(states, -1, dtype=np.int32)  # tentative moves of the state's best level
+    level_of = np.full(states, -1, dtype=np.int16)
+    done = np.zeros(states, dtype=np.bool_)
+    came = np.full(states, -2, dtype=np.int8)  # direction of the predecessor state; -1: the start
+    voxel_level = np.full(n, 32767, dtype=np.int16)  # level and moves of the first settled state of each voxel
+    voxel_moves = np.zeros(n, dtype=np.int32)
     order = np.empty(max(record, 1), dtype=np.int64)
-    gi = goal % nx
-    gj = (goal // nx) % ny
-    gk = goal // plane
-    keys = np.empty(4096)
-    ties = np.empty(4096)
-    vals = np.empty(4096, dtype=np.int64)
-    size = 0
-    expanded = 0
+    settled = 0
     if start == goal:
         path = np.empty(1, dtype=np.int64)
         path[0] = start
         return path, 0, 0, 0, order[:0]
+    seeds = np.empty(64, dtype=np.int64)
+    n_seeds = 0
     for d in range(6):
         nb = step(start, bits, d, nt, ny, nx)
-        if nb < 0:
-            continue
-        s = nb * 6 + d
-        g[s] = 1.0
-        came_dir[s] = -1
-        hm = abs(nb % nx - gi) + abs((nb // nx) % ny - gj) + _wrap(nb // plane, gk, nt)
-        f = 1.0 + _turn_heuristic(nb, d, gi, gj, gk, nt, ny, nx) * big + hm
-        keys, ties, vals, size = _heap_push(keys, ties, vals, size, f, -1.0, s)
+        if nb >= 0:
+            t = d * n + nb
+            moves_of[t] = 1
+            level_of[t] = 0
+            came[t] = -1
+            seeds[n_seeds] = t
+            n_seeds += 1
+    fifo = np.empty(states, dtype=np.int32)
+    next_seeds = np.empty(1024, dtype=np.int64)
+    nbs = np.empty(6, dtype=np.int64)
     goal_state = -1
-    while size > 0:
-        s, size = _heap_pop(keys, ties, vals, size)
-        if closed[s]:
-            continue
-        closed[s] = True
-        v = s // 6
-        din = s % 6
-        if expanded < record:
-            order[expanded] = v
-        expanded += 1
-        if v == goal:
-            goal_state = s
-            break
-        gs = g[s]
-        moves = gs % big
-        for d in range(6):
-            nb = step(v, bits, d, nt, ny, nx)
-            if nb < 0:
+    level = 0
+    while n_seeds > 0 and goal_state < 0:
+        # seeds of this level, in order of moves
+        keys = np.empty(n_seeds, dtype=np.int64)
+        for q in range(n_seeds):
+            keys[q] = moves_of[seeds[q]]
+        seeds = seeds[:n_seeds][np.argsort(keys, kind="mergesort")]
+        n_next = 0
+        head = 0
+        tail = 0
+        q = 0
+        while q < n_seeds or head < tail:
+            if head < tail and (q >= n_seeds or moves_of[fifo[head]] <= moves_of[seeds[q]]):
+                s = fifo[head]
+                head += 1
+            else:
+                s = seeds[q]
+                q += 1
+            if done[s] or level_of[s] != level:
                 continue
-            t = nb * 6 + d
-            if closed[t]:
-                continue
-            cost = gs + 1.0 + (0.0 if d == din else big)
-            if cost < g[t]:
-                g[t] = cost
-                came_dir[t] = din
-                hm = abs(nb % nx - gi) + abs((nb // nx) % ny - gj) + _wrap(nb // plane, gk, nt)
-                f = cost + _turn_heuristic(nb, d, gi, gj, gk, nt, ny, nx) * big + hm
-                keys, ties, vals, size = _heap_push(keys, ties, vals, size, f, -(moves + 1.0), t)
+            done[s] = True
+            din = s // n
+            v = s - din * n
+            if voxel_level[v] < level and voxel_moves[v] <= moves_of[s]:
+                continue  # dominated by the voxel's earlier state
+            if voxel_level[v] == 32767:
+                voxel_level[v] = level
+                voxel_moves[v] = moves_of[s]
+            if settled < record:
+                order[settled] = v
+            settled += 1
+            if v == goal:
+                goal_state = s
+                break
+            m = moves_of[s] + 1
+            neighbours(v, bits, nt, ny, nx, nbs)
+            for d in range(6):
+                nb = nbs[d]
+                if nb < 0:
+                    continue
+                t = d * n + nb
+                if done[t]:
+                    continue
+                if voxel_level[nb] < level and voxel_moves[nb] <= m:
+                    continue  # dominated: the voxel was settled with no more moves at a lower level
+                if d == din:
+                    if level_of[t] != level or m < moves_of[t]:
+                        level_of[t] = level
+                        moves_of[t] = m
+                        came[t] = din
+                        fifo[tail] = t
+                        tail += 1
+                elif voxel_level[nb] <= level and voxel_moves[nb] <= m:
+                    continue  # dominated: the voxel was settled with no more moves at a lower level
+                elif level_of[t] < 0 or (level_of[t] == level + 1 and m < moves_of[t]):
+                    level_of[t] = level + 1
+                    moves_of[t] = m
+                    came[t] = din
+                    if n_next == next_seeds.shape[0]:
+                        grown = np.empty(2 * n_next, dtype=np.int64)
+                        grown[:n_next] = next_seeds[:n_next]
+                        next_seeds = grown
+                    next_seeds[n_next] = t
+                    n_next += 1
+        seeds, next_seeds = next_seeds, seeds
+        n_seeds = n_next
+        level += 1
     if goal_state < 0:
-        return np.empty(0, dtype=np.int64), -1, -1, expanded, order[: min(expanded, record)]
-    total = g[goal_state]
-    turns = int(total // big)
-    moves = int(total - turns * big)
+        return np.empty(0, dtype=np.int64), -1, -1, settled, order[: min(settled, record)]
+    turns = int(level_of[goal_state])
+    moves = int(moves_of[goal_state])
     path = np.empty(moves + 1, dtype=np.int64)
     s = goal_state
     for idx in range(moves, 0, -1):
-        v = s // 6
-        d = s % 6
+        d = s // n
+        v = s - d * n
         path[idx] = v
-        back = d ^ 1  # the opposite direction: 0<->1, 2<->3, 4<->5
-        prev = _unsafe_step(v, back, nt, ny, nx)
-        s = prev * 6 + came_dir[s] if came_dir[s] >= 0 else prev * 6
+        prev = _unsafe_step(v, d ^ 1, nt, ny, nx)  # the opposite direction: 0<->1, 2<->3, 4<->5
+        s = came[s] * n + prev if came[s] >= 0 else prev
     path[0] = start
-    return path, turns, moves, expanded, order[: min(expanded, record)]
+    return path, turns, moves, settled, order[: min(settled, record)]
 
 
 @njit(cache=True)

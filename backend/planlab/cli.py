@@ -1,0 +1,281 @@
+"""The ``planlab`` command.
+
+::
+
+    planlab plan ENV.json [--planner ID ...|--planner all] [--resolution R] [--theta-steps K]
+                          [--start X,Y,THETA] [--goal X,Y,THETA] [--seed N] [--json] [--png FILE]
+    planlab cspace ENV.json --layer K --png FILE [--resolution R] [--theta-steps K]
+    planlab bench [ENV.json ...] [--queries N] [--seed S] [--resolution R ...] [--out DIR] [--json]
+    planlab figures [ENV.json|DIR ...] [--out DIR]
+
+Exit status: 0 success; 2 invalid input (message on stderr naming the field); 3 a
+requested path does not exist (the JSON still says why).  Negative coordinates go
+as ``--start=-1,2,0``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import sys
+from pathlib import Path
+
+from .core.errors import InvalidInput
+
+EXIT_OK, EXIT_INVALID, EXIT_NO_PATH = 0, 2, 3
+ROOT_ENVIRONMENTS = Path(__file__).resolve().parents[2] / "environments"
+
+
+def _configuration(text: str) -> tuple[float, float, float]:
+    parts = [p for p in text.replace(" ", "").split(",") if p != ""]
+    if len(parts) not in (2, 3):
+        raise argparse.ArgumentTypeError(f"expected X,Y,THETA, got {text!r}")
+    try:
+        values = [float(p) for p in parts]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected numbers X,Y,THETA, got {text!r}") from None
+    return (values[0], values[1], values[2] if len(values) == 3 else 0.0)
+
+
+def _environment_files(items: list[str]) -> list[Path]:
+    if not items:
+        items = [str(ROOT_ENVIRONMENTS if ROOT_ENVIRONMENTS.is_dir() else Path("environments"))]
+    files: list[Path] = []
+    for item in items:
+        path = Path(item)
+        if path.is_dir():
+            files.extend(sorted(p for p in path.iterdir() if p.suffix in (".json", ".geojson")))
+        else:
+            files.append(path)
+    if not files:
+        raise InvalidInput("environments", f"no environment files in {', '.join(items)}")
+    return files
+
+
+def _planner_list(values: list[str] | None) -> list[str]:
+    out: list[str] = []
+    for value in values or ["all"]:
+        out.extend(v for v in value.split(",") if v)
+    return out
+
+
+# --------------------------------------------------------------------------- commands
+
+
+def cmd_plan(args) -> int:
+    from .core.environment import load_environment
+    from .pipeline import run_plan
+
+    env = load_environment(args.environment)
+    params: dict[str, dict] = {}
+    planners = _planner_list(args.planner)
+    if args.seed is not None and ("wrn" in planners or "all" in planners):
+        params["wrn"] = {"seed": args.seed}
+    document = run_plan(
+        env, planners, resolution=args.resolution, theta_steps=args.theta_steps,
+        queries=[(args.start, args.goal)], params=params, mode=args.mode, max_voxels=args.max_voxels,
+    )
+    if args.png:
+        from .figures import plot_paths
+
+        plot_paths(env, document, args.png)
+    if args.json:
+        json.dump(document, sys.stdout)
+        sys.stdout.write("\n")
+    else:
+        _print_results(document)
+    return EXIT_OK if all(r["found"] for r in document["results"]) else EXIT_NO_PATH
+
+
+def _print_results(document: dict) -> None:
+    grid = document["grid"]
+    print(f"{document['environment']}: grid {grid['shape'][2]}x{grid['shape'][1]}x{grid['shape'][0]} "
+          f"(resolution {grid['resolution']:g}), C-space {document['timings_ms']['cspace']:.1f} ms, "
+          f"wavefront {document['timings_ms']['wavefront']:.1f} ms")
+    print(f"{'planner':<10}{'found':>7}{'reconf.':>9}{'length':>10}{'rot. deg':>10}{'moves':>8}{'ms':>10}{'verified':>10}")
+    for r in document["results"]:
+        m = r["metrics"]
+        if r["found"]:
+            print(f"{r['planner']:<10}{'yes':>7}{m['reconfigurations']:>9}{m['length']:>10.2f}{m['rotation_deg']:>10.1f}"
+                  f"{m['moves']:>8}{m['time_ms']:>10.2f}{str(r['verified']).lower():>10}")
+        else:
+            print(f"{r['planner']:<10}{'no':>7}  {r.get('reason') or ''}")
+
+
+def cmd_cspace(args) -> int:
+    from .core.cspace import build
+    from .core.environment import load_environment
+    from .core.grid import make_grid
+    from .figures import plot_layer
+
+    env = load_environment(args.environment)
+    grid = make_grid(env, args.resolution, args.theta_steps, max_voxels=args.max_voxels)
+    if not 0 <= args.layer < grid.nt:
+        raise InvalidInput("--layer", f"must be from 0 to {grid.nt - 1} for {grid.nt} θ-layers, got {args.layer}")
+    space = build(env, grid, args.mode)
+    plot_layer(env, space, args.layer, args.png)
+    print(f"wrote {args.png}: layer {args.layer} ({grid.theta_of(args.layer):g}°), free {100 * space.free_fraction()[args.layer]:.1f} %")
+    return EXIT_OK
+
+
+def cmd_bench(args) -> int:
+    from tqdm import tqdm
+
+    from . import bench
+    from .core.environment import load_environment
+
+    environments = [load_environment(p) for p in _environment_files(args.environments)]
+    tasks = bench.make_tasks(environments, queries=args.queries, seed=args.seed,
+                             resolutions=args.resolution or bench.DEFAULT_RESOLUTIONS, theta_steps=args.theta_steps,
+                             verify=not args.no_verify)
+    bench.warm_up()
+    outputs = []
+    with tqdm(total=len(tasks) * args.queries, desc="bench", unit="query", file=sys.stderr, disable=args.quiet) as bar:
+        for task in tasks:
+            bar.set_postfix_str(f"{task['environment']['name']} @ {task['resolution']:g}")
+            outputs.append(bench.run_task(task, progress=bar.update))
+    summary = bench.summarise(outputs)
+    if args.out:
+        _write_bench(Path(args.out), summary)
+    if args.json:
+        json.dump(summary, sys.stdout)
+        sys.stdout.write("\n")
+    else:
+        print(bench.format_tables(summary))
+        if args.out:
+            print(f"wrote {args.out}/bench.json, rows.csv, tables.csv")
+    return EXIT_OK
+
+
+def _write_bench(out: Path, summary: dict) -> None:
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "bench.json").write_text(json.dumps(summary, indent=1))
+    with (out / "rows.csv").open("w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=list(summary["rows"][0]) if summary["rows"] else ["planner"])
+        writer.writeheader()
+        writer.writerows(summary["rows"])
+    with (out / "tables.csv").open("w", newline="") as f:
+        writer = csv.writer(f)
+        writer.writerow(["metric", "planner", "mean", "max", "min", "std", "median", "n"])
+        for metric, table in summary["tables"].items():
+            for planner, row in table.items():
+                writer.writerow([metric, planner, row["mean"], row["max"], row["min"], row["std"], row["median"], row["n"]])
+
+
+def cmd_figures(args) -> int:
+    """Plan every environment with all seven heuristics; write figures and result JSON."""
+    from .core.cspace import build
+    from .core.environment import load_environment
+    from .core.grid import make_grid
+    from .figures import plot_layer, plot_paths
+    from .pipeline import run_plan
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    status = EXIT_OK
+    for path in _environment_files(args.environments):
+        env = load_environment(path)
+        document = run_plan(env, ["all"], resolution=args.resolution, theta_steps=args.theta_steps)
+        stem = path.stem
+        (out / f"{stem}.json").write_text(json.dumps(document))
+        plot_paths(env, document, out / f"{stem}-paths.png")
+        grid = make_grid(env, args.resolution, args.theta_steps)
+        plot_layer(env, build(env, grid), min(2, grid.nt - 1), out / f"{stem}-layer.png")
+        found = [r for r in document["results"] if r["found"]]
+        summary = ", ".join(f"{r['planner']} {r['metrics']['reconfigurations']}" for r in found)
+        print(f"{stem}: reconfigurations {summary}; wrote {stem}-paths.png, {stem}-layer.png, {stem}.json")
+        if len(found) != len(document["results"]):
+            status = EXIT_NO_PATH
+    print(f"figures in {out}/")
+    return status
+
+
+# --------------------------------------------------------------------------- parser
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="planlab", description="Path planners for a pushed box and other robots.")
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    def grid_options(p):
+        p.add_argument("--resolution", type=float, help="world units per cell (default: the file's, else 1/200 of the longer side)")
+        p.add_argument("--theta-steps", type=int, help="θ-layers over 360° (default: the file's, else 72)")
+        p.add_argument("--mode", choices=("exact", "paper"), default="exact", help="C-space construction (default exact)")
+        p.add_argument("--max-voxels", type=int, default=50_000_000, help="refuse grids larger than this")
+
+    p = sub.add_parser("plan", help="plan one query with one or more planners")
+    p.add_argument("environment")
+    p.add_argument("--planner", action="append", help="planner id (repeat, or comma-separate); 'all' for the paper's seven")
+    grid_options(p)
+    p.add_argument("--start", type=_configuration, help="X,Y,THETA (degrees); default the file's")
+    p.add_argument("--goal", type=_configuration, help="X,Y,THETA (degrees); default the file's")
+    p.add_argument("--seed", type=int, help="seed of WRN's random choices")
+    p.add_argument("--json", action="store_true", help="print one JSON document")
+    p.add_argument("--png", help="write a figure of the paths")
+    p.set_defaults(func=cmd_plan)
+
+    p = sub.add_parser("cspace", help="draw one θ-layer of the C-space")
+    p.add_argument("environment")
+    p.add_argument("--layer", type=int, required=True)
+    p.add_argument("--png", required=True)
+    grid_options(p)
+    p.set_defaults(func=cmd_cspace)
+
+    p = sub.add_parser("bench", help="the paper's experiment: Tables 1 and 2")
+    p.add_argument("environments", nargs="*", help="environment files or folders (default environments/)")
+    p.add_argument("--queries", type=int, default=20, help="random queries per environment and resolution")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--resolution", type=float, action="append", help="repeat for several (default 1.0 and 0.5)")
+    p.add_argument("--theta-steps", type=int, default=72)
+    p.add_argument("--out", help="folder for bench.json, rows.csv and tables.csv")
+    p.add_argument("--json", action="store_true")
+    p.add_argument("--no-verify", action="store_true", help="skip the independent verification of each path")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_bench)
+
+    p = sub.add_parser("figures", help="plan every environment with all seven heuristics and draw them")
+    p.add_argument("environments", nargs="*", help="environment files or folders (default environments/)")
+    p.add_argument("--out", default="out")
+    p.add_argument("--resolution", type=float)
+    p.add_argument("--theta-steps", type=int)
+    p.set_defaults(func=cmd_figures)
+
+    p = sub.add_parser("workbench", help="the browser workbench (viser) for an API: --api URL [--host H] [--port P]",
+                       add_help=False)
+    p.add_argument("workbench_args", nargs=argparse.REMAINDER)
+    p.set_defaults(func=cmd_workbench)
+
+    try:
+        from . import cli_service
+    except ImportError:  # the service layer is optional for the core's own commands
+        cli_service = None
+    if cli_service is not None:
+        cli_service.add_subcommands(sub)
+    return parser
+
+
+def cmd_workbench(args) -> int:
+    from planlab_workbench import cli_main
+
+    return cli_main(args.workbench_args)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return args.func(args)
+    except InvalidInput as error:
+        print(f"error: {error}", file=sys.stderr)
+        return EXIT_INVALID
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
+    except BrokenPipeError:  # e.g. `planlab plan ... --json | head`
+        sys.stderr.close()
+        return EXIT_OK
+
+
+if __name__ == "__main__":
+    sys.exit(main())
