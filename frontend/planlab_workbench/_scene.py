@@ -18,7 +18,7 @@ OBSTACLE_COLOUR = (72, 76, 92)
 SELECTED_COLOUR = (255, 160, 30)
 START_COLOUR = (30, 160, 60)
 GOAL_COLOUR = (210, 50, 50)
-LAYER_COLOUR = (235, 120, 120)
+LAYER_COLOUR = (225, 80, 80)
 DRAFT_COLOUR = (20, 110, 230)
 PLANNER_COLOURS = [(31, 119, 180), (255, 127, 14), (44, 160, 44), (214, 39, 40), (148, 103, 189),
                    (140, 86, 75), (227, 119, 194), (127, 127, 127), (188, 189, 34), (23, 190, 207)]
@@ -149,7 +149,7 @@ class SceneView:
         vertices, faces = geo.unit_square()
         self.scene.add_batched_meshes_simple(
             "/cspace/layer", vertices, faces, np.tile([1.0, 0, 0, 0], (len(runs), 1)), centres, batched_scales=scales,
-            batched_colors=LAYER_COLOUR, lod="off", opacity=0.75, cast_shadow=False, receive_shadow=False)
+            batched_colors=LAYER_COLOUR, lod="off", opacity=0.6, material="toon3", cast_shadow=False, receive_shadow=False)
         if outline is not None and pose is not None:
             placed = geo.place(outline, pose[0], pose[1], layer["theta_deg"])
             self._segments("/cspace/probe", [geo.ring_segments(placed, geo.Z_OUTLINE + 0.004)], (180, 30, 30), 2.5)

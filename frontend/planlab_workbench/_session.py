@@ -972,7 +972,7 @@ class Session:
             metrics = entry.get("metrics") or {}
             query = f" (q{entry['query']})" if entry.get("query") not in (None, 0) else ""
             found = "yes" if entry.get("found") else f"no: {entry.get('reason') or ''}"
-            verified = "✓ verified" if entry.get("verified") else "✗ NOT verified"
+            verified = "✓" if entry.get("verified") else "✗ no"
             rows.append(f"| {entry['planner']}{query} | {found} | {verified} | "
                         + " | ".join(_format(metrics.get(key)) for key, _ in METRIC_COLUMNS) + " |")
         timings = self.result.get("timings_ms") or {}

@@ -1,0 +1,79 @@
+"""Helpers to drive the workbench page: camera projection for canvas clicks, sliders, screenshots."""
+
+from __future__ import annotations
+
+import io
+import re
+import time
+
+import numpy as np
+from PIL import Image, ImageChops
+
+from .conftest import wait_until
+
+
+def open_page(browser, url: str):
+    page = browser.new_page()
+    page.goto(url)
+    page.get_by_text("Connected", exact=True).wait_for(timeout=60_000)
+    return page
+
+
+def session_of(workbench, known: set[int] | None = None, timeout: float = 20.0):
+    """The session of the newest tab (one that is not in ``known``)."""
+    known = known or set()
+    return wait_until(lambda: next((s for cid, s in sorted(workbench.sessions.items(), reverse=True)
+                                    if cid not in known), None), timeout, message="the tab's session")
+
+
+def canvas_box(page) -> dict:
+    return page.locator("canvas").first.bounding_box()
+
+
+def world_to_screen(page, session, x: float, y: float, z: float = 0.0) -> tuple[float, float]:
+    """Page pixel of world point (x, y, z) under the tab's current camera (OpenCV pinhole, vertical fov)."""
+    camera = session.client.camera
+    w, qx, qy, qz = camera.wxyz
+    rotation = np.array([
+        [1 - 2 * (qy * qy + qz * qz), 2 * (qx * qy - qz * w), 2 * (qx * qz + qy * w)],
+        [2 * (qx * qy + qz * w), 1 - 2 * (qx * qx + qz * qz), 2 * (qy * qz - qx * w)],
+        [2 * (qx * qz - qy * w), 2 * (qy * qz + qx * w), 1 - 2 * (qx * qx + qy * qy)]])
+    local = rotation.T @ (np.array([x, y, z]) - np.asarray(camera.position))
+    box = canvas_box(page)
+    focal = (box["height"] / 2) / np.tan(camera.fov / 2)
+    return box["x"] + box["width"] / 2 + focal * local[0] / local[2], box["y"] + box["height"] / 2 + focal * local[1] / local[2]
+
+
+def wait_for_camera(session, look_at, timeout: float = 15.0) -> None:
+    """Wait until the browser reports the camera the workbench framed (its look-at point)."""
+    wait_until(lambda: np.allclose(session.client.camera.look_at, look_at, atol=1e-3), timeout,
+               message="the browser's camera to settle")
+    time.sleep(0.5)
+
+
+def click_world(page, session, x: float, y: float) -> None:
+    page.mouse.click(*world_to_screen(page, session, x, y))
+
+
+def open_tab(page, name: str) -> None:
+    page.get_by_role("tab", name=name).click()
+
+
+def set_slider(page, label: str, value) -> None:
+    """Type into the number box beside a viser slider (arrow keys would move the camera instead)."""
+    slider_id = page.locator("label", has_text=re.compile(f"^{re.escape(label)}$")).first.get_attribute("for")
+    box = page.locator(f'[id="{slider_id}"] ~ div input').first
+    box.fill(str(value))
+    box.press("Enter")
+
+
+def canvas_png(page) -> Image.Image:
+    box = canvas_box(page)
+    # The control panel floats over the right of the canvas; compare only the map part.
+    clip = {"x": box["x"], "y": box["y"], "width": box["width"] * 0.68, "height": box["height"]}
+    return Image.open(io.BytesIO(page.screenshot(clip=clip))).convert("RGB")
+
+
+def changed_fraction(a: Image.Image, b: Image.Image, threshold: int = 40) -> float:
+    difference = np.asarray(ImageChops.difference(a, b)).max(axis=2)
+    return float((difference > threshold).mean())
