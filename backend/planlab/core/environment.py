@@ -265,9 +265,9 @@ def polygon_problem(points) -> str | None:
     if len(ring) < 3:
         return f"fewer than 3 distinct vertices ({len(ring)})"
     polygon = ShapelyPolygon(ring)
-    if polygon.area <= 0.0:
+    if polygon.convex_hull.area <= 0.0:
         return "zero-area polygon (all vertices on one line)"
-    if not polygon.is_valid:
+    if not polygon.is_valid or polygon.area <= 0.0:
         reason = explain_validity(polygon)
         if "Self-intersection" in reason or "self-intersection" in reason.lower():
             return "self-intersecting polygon"

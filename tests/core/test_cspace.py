@@ -1,0 +1,179 @@
+"""The fast C-space against the paper's per-voxel method and against exact swept geometry."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from planlab.core import kernels
+from planlab.core.cspace import build, build_reference, content_key
+from planlab.core.environment import parse_environment
+from planlab.core.geometry import DISC_SIDES
+from planlab.core.grid import make_grid
+from planlab.core.problem import make_problem
+from planlab.core.verify import PathVerifier
+
+# the grid's margin polygon is circumscribed: it blocks at most this much more than the true disc
+LOOSE = 1.0 / math.cos(math.pi / DISC_SIDES) * 1.005
+
+
+def obstacle(cx, cy, r, n, phase):
+    return [[cx + r * math.cos(phase + 2 * math.pi * k / n), cy + r * math.sin(phase + 2 * math.pi * k / n)] for k in range(n)]
+
+
+maps = st.fixed_dictionaries({
+    "obstacles": st.lists(
+        st.tuples(st.floats(1, 9), st.floats(1, 9), st.floats(0.4, 2.5), st.integers(3, 6), st.floats(0, 6.3)),
+        min_size=1, max_size=3,
+    ),
+    "w": st.floats(0.3, 2.0),
+    "h": st.floats(0.2, 1.0),
+    "dx": st.floats(-0.5, 0.5),
+    "margin": st.sampled_from([0.0, 0.1, 0.35]),
+    "point": st.booleans(),
+})
+
+
+def make_env(spec):
+    robot = {"kind": "point", "margin": spec["margin"]} if spec["point"] else {
+        "kind": "polygon", "margin": spec["margin"],
+        "footprint": [[-spec["w"] + spec["dx"], -spec["h"]], [spec["w"] + spec["dx"], -spec["h"]],
+                      [spec["w"] + spec["dx"], spec["h"]], [-spec["w"] + spec["dx"], spec["h"]]],
+    }
+    return parse_environment({
+        "bounds": [0, 0, 10, 10],
+        "obstacles": [{"polygon": obstacle(*o)} for o in spec["obstacles"]],
+        "robot": robot,
+    })
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(maps)
+def test_fast_build_is_the_reference_up_to_the_margin_polygon(spec):
+    env = make_env(spec)
+    grid = make_grid(env, 0.5, 8)
+    fast = build(env, grid).occupancy
+    reference = build_reference(env, grid)
+    # every voxel the reference calls colliding is colliding in the fast build ...
+    assert not np.any(reference & ~fast)
+    # ... and the fast build blocks nothing that a slightly larger margin would not
+    looser = build_reference(env, grid, margin=env.robot.margin * LOOSE + 1e-6)
+    assert not np.any(fast & ~looser)
+    paper = build(env, grid, "paper").occupancy
+    assert np.array_equal(paper, fast)
+
+
+@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(maps, st.integers(0, 2**31 - 1))
+def test_free_edges_are_free_in_continuous_space_and_blocked_ones_are_tight(spec, seed):
+    env = make_env(spec)
+    grid = make_grid(env, 0.5, 8)
+    space = build(env, grid)
+    bits = space.flat
+    verifier = PathVerifier(env)
+    looser_env = env.model_copy(update={"robot": env.robot.model_copy(update={"margin": env.robot.margin * LOOSE + 1e-5})})
+    looser = PathVerifier(looser_env, epsilon=0.0)
+    rng = np.random.default_rng(seed)
+    nt, ny, nx = grid.shape
+    free = np.flatnonzero((bits & kernels.VOXEL) == 0)
+    for flat in rng.choice(free, size=min(150, free.size), replace=False) if free.size else []:
+        for d in (0, 2, 4):
+            nb = kernels._unsafe_step(flat, d, nt, ny, nx)
+            if d == 0 and flat % nx == nx - 1 or d == 2 and (flat // nx) % ny == ny - 1:
+                continue
+            if d == 4 and nt == 1:
+                continue
+            a = grid.configuration_of(space.voxel(flat))
+            b = grid.configuration_of(space.voxel(nb))
+            if kernels.step(flat, bits, d, nt, ny, nx) >= 0:
+                assert verifier.collision(verifier.swept(a, b)) is None, (a, b)
+            elif d < 4 and not (bits[nb] & kernels.VOXEL):
+                assert looser.collision(looser.swept(a, b)) is not None, (a, b)
+
+
+def corridor_env(gap: float):
+    """A wall across the map with a gap ``gap`` wide; the box with its margins is 5 wide."""
+    half = gap / 2
+    return parse_environment({
+        "bounds": [0, 0, 20, 20],
+        "obstacles": [
+            {"id": "west", "polygon": [[0, 9], [10 - half, 9], [10 - half, 11], [0, 11]]},
+            {"id": "east", "polygon": [[10 + half, 9], [20, 9], [20, 11], [10 + half, 11]]},
+        ],
+        "robot": {"kind": "polygon", "footprint": [[-2, -3], [2, -3], [2, 3], [-2, 3]], "margin": 0.5},
+        "start": [10, 3.5, 0], "goal": [10, 16.4, 0],
+    })
+
+
+def test_a_corridor_slightly_wider_than_the_box_stays_open_at_a_fine_grid():
+    from planlab.planners import get_planner
+
+    env = corridor_env(5.1)
+    space = build(env, make_grid(env, 0.05, 36))
+    problem = make_problem(env, space)
+    assert problem.unreachable_reason is None
+    result = get_planner("rg").plan(problem, space, get_planner("rg").parse_params({}))
+    assert result.found and PathVerifier(env).verify(result.path).ok
+    # and one narrower than the box is closed
+    env = corridor_env(4.9)
+    space = build(env, make_grid(env, 0.05, 36))
+    assert make_problem(env, space).unreachable_reason == "start and goal lie in different free components of the C-space"
+
+
+def thin_wall_env():
+    return parse_environment({
+        "bounds": [0, 0, 10, 10],
+        "obstacles": [{"id": "sheet", "polygon": [[5.05, 0], [5.15, 0], [5.15, 10], [5.05, 10]]}],
+        "robot": {"kind": "point"}, "start": [1.5, 5.5, 0], "goal": [8.5, 5.5, 0],
+    })
+
+
+def test_paper_mode_walks_through_a_wall_between_voxel_centres_and_is_reported_unverified():
+    from planlab.pipeline import run_plan
+
+    env = thin_wall_env()
+    exact = run_plan(env, ["wpn"], resolution=1.0)
+    assert exact["results"][0]["found"] is False
+    paper = run_plan(env, ["wpn", "astar_c"], resolution=1.0, mode="paper")
+    for result in paper["results"]:
+        assert result["found"] and result["verified"] is False
+        assert result["verification"]["failure"]["hits"] == 'obstacles[0] (id "sheet")'
+
+
+def test_content_key_follows_geometry_grid_and_mode():
+    env = corridor_env(5.1)
+    grid = make_grid(env, 0.5, 36)
+    key = content_key(env, grid)
+    assert key == content_key(corridor_env(5.1), make_grid(corridor_env(5.1), 0.5, 36))
+    assert key != content_key(env, make_grid(env, 0.25, 36))
+    assert key != content_key(env, grid, "paper")
+    assert key != content_key(corridor_env(5.2), grid)
+    renamed = env.model_copy(update={"name": "other"})
+    assert key == content_key(renamed, grid)  # the name is not geometry
+
+
+def test_stats_count_voxels_decided_by_bounding_boxes():
+    env = corridor_env(5.1)
+    space = build(env, make_grid(env, 0.5, 36), stats=True)
+    stats = space.stats
+    assert 0 < stats["voxels_decided_by_bbox"] < stats["voxels"]
+    assert stats["paper_intersection_tests"] == stats["voxels"] * 2
+    assert space.bits.dtype == np.uint8 and space.bits.shape == (36, 40, 40)
+
+
+@pytest.mark.parametrize("theta_steps", [1, 2, 3])
+def test_tiny_theta_counts_wrap_correctly(theta_steps):
+    env = corridor_env(6.0)
+    space = build(env, make_grid(env, 1.0, theta_steps))
+    nt, ny, nx = space.grid.shape
+    for flat in np.flatnonzero((space.flat & kernels.VOXEL) == 0)[:50]:
+        up = kernels.step(flat, space.flat, 4, nt, ny, nx)
+        down = kernels.step(flat, space.flat, 5, nt, ny, nx)
+        if theta_steps == 1:
+            assert up == -1 and down == -1
+        if up >= 0:
+            assert kernels.step(up, space.flat, 5, nt, ny, nx) == flat
