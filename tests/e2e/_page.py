@@ -9,7 +9,16 @@ import time
 import numpy as np
 from PIL import Image, ImageChops
 
-from .conftest import wait_until
+
+
+def wait_until(predicate, timeout: float = 30.0, interval: float = 0.1, message: str = "condition"):
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        value = predicate()
+        if value:
+            return value
+        time.sleep(interval)
+    raise AssertionError(f"timed out after {timeout:g} s waiting for {message}")
 
 
 def open_page(browser, url: str):

@@ -9,6 +9,7 @@ Debian's ``/usr/bin/chromium`` driven by Playwright (never ``playwright install`
 from __future__ import annotations
 
 import os
+import re
 import shutil
 import socket
 import subprocess
@@ -20,6 +21,8 @@ from pathlib import Path
 import pytest
 
 from planlab.client import ApiError, Client
+
+from ._page import wait_until
 
 CHROMIUM = os.environ.get("PLANLAB_CHROMIUM", "/usr/bin/chromium")
 CHROMIUM_FLAGS = ["--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
@@ -36,14 +39,13 @@ def free_port() -> int:
         return sock.getsockname()[1]
 
 
-def wait_until(predicate, timeout: float = 30.0, interval: float = 0.1, message: str = "condition"):
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        value = predicate()
-        if value:
-            return value
-        time.sleep(interval)
-    raise AssertionError(f"timed out after {timeout:g} s waiting for {message}")
+def api_command(port: int) -> list[str]:
+    """`planlab api`, or the same app through uvicorn while the subcommand is not wired yet."""
+    help_text = subprocess.run([PLANLAB, "--help"], capture_output=True, text=True).stdout
+    if re.search(r"[{,]api[,}]", help_text):
+        return [PLANLAB, "api", "--host", "127.0.0.1", "--port", str(port)]
+    return [sys.executable, "-m", "uvicorn", "--factory", "planlab.api:create_app", "--host", "127.0.0.1",
+            "--port", str(port)]
 
 
 class ApiProcess:
@@ -61,7 +63,7 @@ class ApiProcess:
         env.pop("DATABASE_URL", None)
         env.pop("PLANLAB_API_TOKEN", None)
         with self.log.open("ab") as log:
-            self.process = subprocess.Popen([PLANLAB, "api", "--host", "127.0.0.1", "--port", str(self.port)],
+            self.process = subprocess.Popen(api_command(self.port),
                                             stdout=log, stderr=subprocess.STDOUT, env=env, start_new_session=True)
         client = Client(self.url, timeout=2.0)
 
