@@ -1,0 +1,93 @@
+"""The CLI contract: exit codes, JSON shape, figures."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+ENV = ROOT / "environments"
+
+
+def planlab(*args, check=None):
+    proc = subprocess.run([sys.executable, "-m", "planlab.cli", *map(str, args)], capture_output=True, text=True, cwd=ROOT)
+    if check is not None:
+        assert proc.returncode == check, proc.stderr
+    return proc
+
+
+def test_plan_json_document_shape():
+    proc = planlab("plan", ENV / "survey-square.json", "--planner", "all", "--json", check=0)
+    doc = json.loads(proc.stdout)
+    assert doc["environment"] == "survey-square"
+    assert set(doc["grid"]) >= {"resolution", "theta_steps", "shape"} and doc["grid"]["shape"] == [1, 21, 21]
+    assert set(doc["timings_ms"]) >= {"cspace", "wavefront"}
+    assert [r["planner"] for r in doc["results"]] == ["wrn", "wpn", "astar_c", "astar_rr", "tcmr", "tclv", "rg"]
+    for r in doc["results"]:
+        assert r["found"] and r["verified"] is True
+        assert set(r["metrics"]) >= {"reconfigurations", "length", "rotation_deg", "moves", "expanded", "time_ms"}
+        assert r["path"][0] == [0.0, 0.0, 0.0] and r["path"][-1] == [10.0, 10.0, 0.0]
+        assert all(set(s) == {"direction", "moves", "start", "end"} for s in r["segments"])
+
+
+def test_plan_with_repeated_planners_start_goal_seed_and_png(tmp_path):
+    png = tmp_path / "paths.png"
+    proc = planlab("plan", ENV / "d-symmetric-corridors.json", "--planner", "rg", "--planner", "wrn,tcmr",
+                   "--resolution", "2", "--theta-steps", "24", "--start", "6,6,0", "--goal=94,94,0", "--seed", "4",
+                   "--json", "--png", png, check=0)
+    doc = json.loads(proc.stdout)
+    assert [r["planner"] for r in doc["results"]] == ["rg", "wrn", "tcmr"]
+    assert doc["grid"]["shape"] == [24, 50, 50]
+    assert png.stat().st_size > 10_000 and png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_no_path_exits_3_with_valid_json(tmp_path):
+    env = json.loads((ENV / "survey-square.json").read_text())
+    env["obstacles"].append({"id": "wall", "polygon": [[7, -0.25], [7.3, -0.25], [7.3, 10.25], [7, 10.25]]})
+    path = tmp_path / "walled.json"
+    path.write_text(json.dumps(env))
+    proc = planlab("plan", path, "--planner", "rg", "--json", check=3)
+    result = json.loads(proc.stdout)["results"][0]
+    assert result["found"] is False and "different free components" in result["reason"]
+
+
+@pytest.mark.parametrize("args, field", [
+    (["--planner", "nope"], "planners"),
+    (["--resolution", "0.00001"], "grid"),
+    (["--start", "50,-5,0"], "start"),
+])
+def test_invalid_input_exits_2_naming_the_field(args, field):
+    proc = planlab("plan", ENV / "a-away-from-goal.json", *args, check=2)
+    assert proc.stderr.startswith(f"error: {field}") and "Traceback" not in proc.stderr
+
+
+def test_bad_file_exits_2(tmp_path):
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps({"bounds": [0, 0, 10, 10], "obstacles": [{"id": "bow", "polygon": [[0, 0], [4, 4], [4, 0], [0, 4]]}]}))
+    proc = planlab("plan", bad, check=2)
+    assert 'obstacles[0] (id "bow"): self-intersecting polygon' in proc.stderr
+
+
+def test_cspace_layer_png(tmp_path):
+    png = tmp_path / "layer.png"
+    proc = planlab("cspace", ENV / "b-orientation-corridor.json", "--layer", "18", "--png", png, "--resolution", "1", check=0)
+    assert "90°" in proc.stdout and png.stat().st_size > 10_000
+    planlab("cspace", ENV / "b-orientation-corridor.json", "--layer", "99", "--png", png, check=2)
+
+
+def test_bench_json_shape_and_files(tmp_path):
+    proc = planlab("bench", ENV / "survey-square.json", ENV / "d-symmetric-corridors.json", "--queries", "2",
+                   "--resolution", "4", "--resolution", "2", "--theta-steps", "12", "--out", tmp_path, "--json", "--quiet",
+                   check=0)
+    doc = json.loads(proc.stdout)
+    assert set(doc["tables"]) == {"reconfigurations", "time_ms", "length"}
+    assert set(doc["tables"]["reconfigurations"]["rg"]) >= {"mean", "max", "min", "std"}
+    assert set(doc["timings_ms"]) == {"cspace", "wavefront"}
+    assert len(doc["rows"]) == 2 * 2 * 2 * 7
+    assert set(doc["rows"][0]) >= {"environment", "resolution", "query", "planner", "found", "reconfigurations", "length", "time_ms"}
+    assert doc["checks"]["unverified"] == 0 and doc["checks"]["astar_rr_beaten"] == 0
+    assert (tmp_path / "rows.csv").exists() and (tmp_path / "tables.csv").exists() and (tmp_path / "bench.json").exists()
