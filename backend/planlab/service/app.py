@@ -34,7 +34,7 @@ from ..core.grid import Grid, make_grid
 from ..pipeline import run_plan
 from . import tasks as task_functions
 from .cache import CSpaceCache
-from .errors import NotFound, ServiceError, TooBusy, TooLarge, Unavailable, refine
+from .errors import Conflict, ServiceError, TooBusy, TooLarge, Unavailable, refine
 from .executors import Executor, Task, make_executor
 from .settings import Settings
 from .store import TERMINAL, Store, now
@@ -276,7 +276,7 @@ class Service:
         job = self.store.get_job(job_id)
         document = self.store.result(job_id)
         if document is None:
-            raise ServiceError(f"job {job_id} is {job['status']}: it has no result", "job_id", "no_result")
+            raise Conflict(f"job {job_id} is {job['status']}: it has no result", "job_id", "no_result")
         return document
 
     def cancel(self, job_id: str) -> dict:
@@ -324,14 +324,14 @@ class Service:
         return space, summary
 
     def wavefront(self, env_id: str, goal: tuple[float, float, float], resolution=None, theta_steps=None,
-                  mode: str = "exact") -> np.ndarray:
-        """The wavefront ``[theta, y, x]`` of ``goal`` over a stored environment's C-space."""
+                  mode: str = "exact") -> tuple[np.ndarray, Grid]:
+        """The wavefront ``[theta, y, x]`` of ``goal`` over a stored environment's C-space, and its grid."""
         stored, env, grid = self._environment_and_grid(env_id, resolution, theta_steps)
         memory_key = (cspace_module.content_key(env, grid, mode), grid.voxel_of(goal))
         with self._lock:
             if memory_key in self._wavefronts:
                 self._wavefronts.move_to_end(memory_key)
-                return self._wavefronts[memory_key]
+                return self._wavefronts[memory_key], grid
         request = self._cspace_request(stored, env, "wavefront", resolution, theta_steps, mode) | {"goal": list(goal)}
         output = self._run_sync(request, env_id, stored["revision"])
         values = np.frombuffer(zlib.decompress(output["values"]), dtype=np.int32).reshape(output["shape"])
@@ -339,7 +339,7 @@ class Service:
             self._wavefronts[memory_key] = values
             while len(self._wavefronts) > 4:
                 self._wavefronts.popitem(last=False)
-        return values
+        return values, grid
 
     def _cspace_request(self, stored: dict, env: Environment, task: str, resolution, theta_steps, mode) -> dict:
         return {"task": task, "environment": env.to_json(), "resolution": resolution, "theta_steps": theta_steps,

@@ -1,0 +1,93 @@
+"""``/jobs`` and ``/benchmarks``: submit (202), inspect, list, cancel, result, progress events."""
+
+from __future__ import annotations
+
+import asyncio
+import json
+
+from fastapi import APIRouter, Depends, Query, Request, Response
+from fastapi.concurrency import run_in_threadpool
+from fastapi.responses import StreamingResponse
+
+from ..service import Service
+from ..service.store import TERMINAL
+from .deps import COMMON, WRITES, errors, service_of
+from .schemas import BenchmarkRequest, Job, JobPage, JobStatus, PlanRequest
+
+router = APIRouter(tags=["jobs"], responses=COMMON)
+SUBMIT_ERRORS = WRITES | errors(404, 429, 503)
+EVENT_POLL_S = 0.2
+HEARTBEAT_S = 10.0
+
+
+def _accepted(job: dict, response: Response) -> dict:
+    response.headers["Location"] = f"/jobs/{job['id']}"
+    return job
+
+
+@router.post("/jobs", status_code=202, response_model=Job, responses=SUBMIT_ERRORS)
+def submit_job(body: PlanRequest, response: Response, service: Service = Depends(service_of)):
+    grid = body.grid.model_dump() if body.grid else {}
+    job = service.submit_plan(
+        planners=body.planners, environment_id=body.environment_id, environment=body.environment,
+        resolution=grid.get("resolution"), theta_steps=grid.get("theta_steps"),
+        queries=[q.model_dump() for q in body.queries] if body.queries else None,
+        params=body.params, mode=body.cspace_mode,
+    )
+    return _accepted(job, response)
+
+
+@router.post("/benchmarks", status_code=202, response_model=Job, responses=SUBMIT_ERRORS, tags=["benchmarks"])
+def submit_benchmark(body: BenchmarkRequest, response: Response, service: Service = Depends(service_of)):
+    job = service.submit_benchmark(environment_ids=body.environment_ids, queries=body.queries, seed=body.seed,
+                                   resolutions=body.resolutions, theta_steps=body.theta_steps)
+    return _accepted(job, response)
+
+
+@router.get("/jobs", response_model=JobPage)
+def list_jobs(status: JobStatus | None = None, environment_id: str | None = None,
+              offset: int = Query(0, ge=0, le=10**9), limit: int = Query(100, ge=1, le=1000),
+              service: Service = Depends(service_of)):
+    return service.list_jobs(status, environment_id, offset, limit)
+
+
+@router.get("/jobs/{job_id}", response_model=Job, responses=errors(404))
+def get_job(job_id: str, service: Service = Depends(service_of)):
+    return service.get_job(job_id)
+
+
+@router.get("/jobs/{job_id}/result", responses=errors(404, 409),
+            response_model=dict, description="The `planlab plan --json` document (or the benchmark's tables and rows).")
+def get_result(job_id: str, service: Service = Depends(service_of)):
+    return service.result(job_id)
+
+
+@router.delete("/jobs/{job_id}", response_model=Job, responses=WRITES | errors(404))
+def cancel_job(job_id: str, service: Service = Depends(service_of)):
+    return service.cancel(job_id)
+
+
+@router.get("/jobs/{job_id}/events", response_class=StreamingResponse, responses=errors(404) | {
+    200: {"description": "server-sent events, one job object per change, until the job ends",
+          "content": {"text/event-stream": {"schema": {"type": "string"}}}}})
+async def job_events(job_id: str, request: Request, service: Service = Depends(service_of)):
+    job = await run_in_threadpool(service.get_job, job_id)  # 404 before the stream starts
+
+    async def stream():
+        nonlocal job
+        last, quiet = None, 0.0
+        while True:
+            state = (job["status"], job["progress"], job["message"])
+            if state != last:
+                yield f"event: {job['status']}\ndata: {json.dumps(job)}\n\n"
+                last, quiet = state, 0.0
+            if job["status"] in TERMINAL or await request.is_disconnected():
+                return
+            if quiet >= HEARTBEAT_S:
+                yield ": keep-alive\n\n"
+                quiet = 0.0
+            await asyncio.sleep(EVENT_POLL_S)
+            quiet += EVENT_POLL_S
+            job = await run_in_threadpool(service.get_job, job_id)
+
+    return StreamingResponse(stream(), media_type="text/event-stream", headers={"Cache-Control": "no-cache"})

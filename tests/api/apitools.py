@@ -1,0 +1,108 @@
+"""Helpers of the API tests: a real API server (``python -m planlab.cli_service api``) on 127.0.0.1, test maps."""
+
+from __future__ import annotations
+
+import copy
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import httpx
+from planlab.client import Client
+
+ROOT = Path(__file__).resolve().parents[2]
+
+#: A small map that every planner solves in milliseconds (polygon robot, one pillar).
+SMALL_ENV = {
+    "name": "api-small",
+    "bounds": [0, 0, 20, 20],
+    "obstacles": [{"id": "pillar", "polygon": [[8, 8], [12, 8], [12, 12], [8, 12]]}],
+    "robot": {"kind": "polygon", "footprint": [[-1, -0.5], [1, -0.5], [1, 0.5], [-1, 0.5]], "margin": 0.2},
+    "start": [2, 2, 0],
+    "goal": [18, 18, 90],
+}
+SMALL_GRID = {"resolution": 0.5, "theta_steps": 36}
+#: A grid where one query takes a fraction of a second: many of them make a job that runs for seconds.
+SLOW_GRID = {"resolution": 0.1, "theta_steps": 72}
+
+
+def small_env(**changes) -> dict:
+    env = copy.deepcopy(SMALL_ENV)
+    env.update(changes)
+    return env
+
+
+def slow_job(queries: int = 40) -> dict:
+    query = {"start": SMALL_ENV["start"], "goal": SMALL_ENV["goal"]}
+    return {"planners": ["all"], "environment": small_env(), "grid": SLOW_GRID, "queries": [query] * queries}
+
+
+def free_port() -> int:
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        return probe.getsockname()[1]
+
+
+class Server:
+    """One API server process with its own data directory; restartable on the same data."""
+
+    def __init__(self, data_dir: Path, **environment: str):
+        self.data_dir = data_dir
+        self.port = free_port()
+        self.url = f"http://127.0.0.1:{self.port}"
+        self.environment = {**os.environ, "PLANLAB_DATA_DIR": str(data_dir), "PLANLAB_WORKERS": "2",
+                            "PYTHONUNBUFFERED": "1", **environment}
+        self.environment.pop("DATABASE_URL", None)
+        self.process: subprocess.Popen | None = None
+        self.log = data_dir.parent / f"{data_dir.name}-server.log"
+
+    def start(self, ready_status: int = 200, timeout: float = 90.0) -> "Server":
+        self.data_dir.mkdir(parents=True, exist_ok=True)
+        with self.log.open("ab") as log:
+            self.process = subprocess.Popen(
+                [sys.executable, "-m", "planlab.cli_service", "api", "--host", "127.0.0.1", "--port", str(self.port)],
+                env=self.environment, stdout=log, stderr=subprocess.STDOUT, cwd=ROOT, start_new_session=True,
+            )
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if self.process.poll() is not None:
+                raise RuntimeError(f"server exited ({self.process.returncode}): {self.log.read_text()[-3000:]}")
+            try:
+                if httpx.get(f"{self.url}/readyz", timeout=2).status_code == ready_status:
+                    return self
+            except httpx.TransportError:
+                pass
+            time.sleep(0.2)
+        raise RuntimeError(f"server not ready after {timeout} s: {self.log.read_text()[-3000:]}")
+
+    def worker_pids(self) -> list[int]:
+        return httpx.get(f"{self.url}/readyz", timeout=5).json()["executor"].get("pids", [])
+
+    def kill(self) -> None:
+        """SIGKILL the API process only, as a crash would (its workers die with it)."""
+        self.process.send_signal(signal.SIGKILL)
+        self.process.wait(timeout=10)
+
+    def stop(self) -> None:
+        if self.process is None:
+            return
+        if self.process.poll() is None:
+            self.process.send_signal(signal.SIGTERM)
+            try:
+                self.process.wait(timeout=15)
+            except subprocess.TimeoutExpired:
+                self.process.kill()
+                self.process.wait(timeout=5)
+        try:  # our own process group: stray workers of this server only
+            os.killpg(self.process.pid, signal.SIGKILL)
+        except (ProcessLookupError, PermissionError):
+            pass
+
+    def client(self, **kwargs) -> Client:
+        return Client(self.url, **kwargs)
+
+

@@ -1,0 +1,257 @@
+"""The REST API against a real uvicorn server: environments, jobs, results, C-space layers."""
+
+from __future__ import annotations
+
+import json
+
+import httpx
+import pytest
+
+from planlab.client import ApiError
+from planlab.planners import PLANNERS
+
+from apitools import SMALL_ENV, SMALL_GRID, slow_job, small_env
+
+
+def test_health_and_readiness(client):
+    assert client.healthz()["status"] == "ok"
+    ready = client.readyz()
+    assert ready["database"] == "ok" and ready["executor"]["workers"] == 2
+
+
+def test_planners_lists_every_registered_planner_with_its_schema(client):
+    listed = {p["id"]: p for p in client.planners()}
+    assert set(listed) == set(PLANNERS)
+    for spec in listed.values():
+        assert spec["paper"] and spec["robot_kinds"] and spec["params_schema"]["type"] == "object"
+
+
+def test_upload_json_answers_201_with_id_location_and_revision_1(server):
+    response = httpx.post(f"{server.url}/environments", json=small_env(name="uploaded"))
+    assert response.status_code == 201
+    stored = response.json()
+    assert response.headers["Location"] == f"/environments/{stored['id']}"
+    assert stored["revision"] == 1 and stored["name"] == "uploaded"
+    assert stored["environment"]["obstacles"][0]["id"] == "pillar"
+
+
+def test_upload_file_json_and_geojson(client, tmp_path):
+    path = tmp_path / "../../etc/passwd.json"  # a hostile-looking name is only a name
+    plain = tmp_path / "map.json"
+    plain.write_text(json.dumps(small_env(name="from-file")))
+    assert client.upload_environment(plain)["name"] == "from-file"
+    collection = {
+        "type": "FeatureCollection",
+        "features": [{"type": "Feature", "properties": {"id": "block"},
+                      "geometry": {"type": "Polygon", "coordinates": [[[4, 4], [6, 4], [6, 6], [4, 6], [4, 4]]]}}],
+    }
+    geo = tmp_path / "map.geojson"
+    geo.write_text(json.dumps(collection))
+    try:
+        stored = client.upload_environment(geo)
+    except ApiError as error:  # a bare FeatureCollection has no bounds: refused with the field named
+        assert error.status == 422 and error.field
+    else:
+        assert len(stored["environment"]["obstacles"]) == 1
+    assert not path.exists()
+
+
+def test_upload_with_other_suffix_is_refused(server, tmp_path):
+    response = httpx.post(f"{server.url}/environments", files={"file": ("map.txt", b"{}", "text/plain")})
+    assert response.status_code == 422
+    assert response.json()["error"]["field"] == "file"
+
+
+def test_invalid_environment_is_422_naming_the_field(client):
+    bad = small_env(obstacles=[{"id": "bow", "polygon": [[0, 0], [4, 4], [4, 0], [0, 4]]}])
+    with pytest.raises(ApiError) as caught:
+        client.upload_environment(bad)
+    assert caught.value.status == 422 and caught.value.code == "invalid_input"
+    assert "obstacles[0]" in caught.value.field and "bow" in caught.value.message
+
+
+def test_edit_bumps_revision_and_if_match_conflicts(client, stored_env):
+    edited = client.update_environment(stored_env["id"], small_env(name="edited"), if_match=1)
+    assert edited["revision"] == 2 and edited["name"] == "edited"
+    with pytest.raises(ApiError) as caught:
+        client.update_environment(stored_env["id"], small_env(name="stale"), if_match=1)
+    assert caught.value.status == 409
+    assert client.update_environment(stored_env["id"], small_env(name="blind"))["revision"] == 3
+    assert client.get_environment(stored_env["id"])["name"] == "blind"
+
+
+def test_delete_then_404(client, stored_env):
+    client.delete_environment(stored_env["id"])
+    with pytest.raises(ApiError) as caught:
+        client.get_environment(stored_env["id"])
+    assert caught.value.status == 404 and caught.value.code == "not_found"
+    with pytest.raises(ApiError) as caught:
+        client.delete_environment(stored_env["id"])
+    assert caught.value.status == 404
+
+
+def test_pagination_walks_every_environment_once(client):
+    ids = {client.upload_environment(small_env(name=f"page-{i}"))["id"] for i in range(5)}
+    total = client.list_environments(limit=1)["total"]
+    seen: list[str] = []
+    for offset in range(0, total, 2):
+        page = client.list_environments(offset=offset, limit=2)
+        assert page["total"] == total and page["limit"] == 2 and len(page["items"]) <= 2
+        seen.extend(item["id"] for item in page["items"])
+    assert len(seen) == len(set(seen)) == total
+    assert ids <= set(seen)
+
+
+@pytest.mark.parametrize("planner", sorted(PLANNERS))
+def test_upload_job_result_for_every_planner(client, stored_env, planner):
+    job = client.submit(planners=[planner], environment_id=stored_env["id"], grid=SMALL_GRID)
+    assert job["status"] in ("queued", "running") and job["kind"] == "plan"
+    final = client.wait(job["id"], timeout=120)
+    assert final["status"] == "succeeded", final["error"]
+    assert final["progress"] == 1.0 and final["finished_at"] and final["environment_id"] == stored_env["id"]
+    result = client.result(job["id"])
+    assert result["grid"]["shape"] == [36, 40, 40]
+    (entry,) = result["results"]
+    assert entry["planner"] == planner and entry["query"] == 0
+    assert entry["found"] and entry["verified"]
+    assert entry["path"][0][:2] == pytest.approx([2.25, 2.25]) and entry["metrics"]["moves"] > 0
+
+
+def test_submit_answers_202_with_location(server, stored_env):
+    response = httpx.post(f"{server.url}/jobs", json={"planners": ["rg"], "environment_id": stored_env["id"],
+                                                      "grid": SMALL_GRID})
+    assert response.status_code == 202
+    assert response.headers["Location"] == f"/jobs/{response.json()['id']}"
+
+
+def test_several_queries_give_one_entry_per_query_and_planner_and_the_cache_hits(client):
+    environment = small_env(name="queries")
+    queries = [{"start": [2, 2, 0], "goal": [18, 18, 90]}, {"start": [18, 2, 0], "goal": [2, 18, 0]}]
+    first = client.wait(client.submit(planners=["astar_c", "tcmr"], environment=environment, grid={"resolution": 0.4},
+                                      queries=queries)["id"])
+    assert first["status"] == "succeeded", first["error"]
+    result = client.result(first["id"])
+    assert sorted((r["query"], r["planner"]) for r in result["results"]) == [
+        (0, "astar_c"), (0, "tcmr"), (1, "astar_c"), (1, "tcmr")]
+    assert result["results"][2]["start"][:2] == [18, 2]
+    second = client.wait(client.submit(planners=["rg"], environment=environment, grid={"resolution": 0.4})["id"])
+    assert client.result(second["id"])["cache"] == "hit"
+
+
+def test_job_keeps_the_revision_it_ran_on(client, stored_env):
+    job = client.wait(client.submit(planners=["wpn"], environment_id=stored_env["id"], grid=SMALL_GRID)["id"])
+    client.update_environment(stored_env["id"], small_env(name="moved", goal=[18, 2, 0]))
+    assert job["environment_revision"] == 1
+    assert client.job(job["id"])["environment_revision"] == 1
+    assert client.result(job["id"])["environment"] == SMALL_ENV["name"]
+
+
+def test_list_jobs_filters_by_status_and_environment(client, stored_env):
+    job = client.wait(client.submit(planners=["wpn"], environment_id=stored_env["id"], grid=SMALL_GRID)["id"])
+    mine = client.jobs(environment_id=stored_env["id"])
+    assert [j["id"] for j in mine] == [job["id"]]
+    assert job["id"] in {j["id"] for j in client.jobs(status="succeeded")}
+    assert job["id"] not in {j["id"] for j in client.jobs(status="failed")}
+
+
+def test_events_stream_progress_until_the_job_ends(client, stored_env):
+    job = client.submit(planners=["all"], environment_id=stored_env["id"], grid=SMALL_GRID)
+    events = list(client.events(job["id"]))
+    assert events and events[-1]["status"] == "succeeded"
+    progress = [e["progress"] for e in events]
+    assert progress == sorted(progress)
+
+
+def test_cancel_stops_a_running_job_and_the_pool_goes_on(client):
+    job = client.submit(**slow_job(queries=200))
+    for event in client.events(job["id"]):
+        if event["status"] == "running":
+            break
+    cancelled = client.cancel(job["id"])
+    assert cancelled["status"] == "cancelled" and cancelled["finished_at"]
+    with pytest.raises(ApiError) as caught:
+        client.result(job["id"])
+    assert caught.value.status == 409
+    after = client.wait(client.submit(planners=["rg"], environment=small_env(), grid=SMALL_GRID)["id"])
+    assert after["status"] == "succeeded"
+    assert client.job(job["id"])["status"] == "cancelled"
+    assert client.cancel(job["id"])["status"] == "cancelled"  # cancelling an ended job changes nothing
+
+
+# -- errors -------------------------------------------------------------------
+
+
+def _error(response: httpx.Response, status: int) -> dict:
+    assert response.status_code == status, response.text
+    body = response.json()
+    assert set(body["error"]) == {"code", "message", "field"}
+    assert "Traceback" not in response.text
+    return body["error"]
+
+
+def test_unknown_ids_are_404(server):
+    for path in ("/jobs/nope", "/jobs/nope/result", "/jobs/nope/events", "/environments/nope",
+                 "/environments/nope/cspace/summary", "/no/such/route"):
+        _error(httpx.get(server.url + path), 404)
+    _error(httpx.post(f"{server.url}/jobs", json={"planners": ["rg"], "environment_id": "nope"}), 404)
+
+
+def test_invalid_requests_are_422_with_the_field(server, stored_env):
+    url = f"{server.url}/jobs"
+    assert _error(httpx.post(url, json={"planners": ["nope"], "environment_id": stored_env["id"]}), 422)["field"] == "planners"
+    assert _error(httpx.post(url, json={"planners": []}), 422)["field"] == "planners"
+    assert _error(httpx.post(url, json={"planners": ["rg"]}), 422)["field"] == "environment"
+    error = _error(httpx.post(url, json={"planners": ["rg"], "environment_id": stored_env["id"],
+                                         "queries": [{"start": [10, 10, 0], "goal": [18, 18, 0]}]}), 422)
+    assert error["field"] == "start" and "pillar" in error["message"]
+    assert _error(httpx.post(url, json={"planners": ["wrn"], "environment_id": stored_env["id"],
+                                        "params": {"wrn": {"bogus": 1}}}), 422)["field"].startswith("params.wrn")
+    _error(httpx.post(url, content=b"{not json", headers={"content-type": "application/json"}), 422)
+    _error(httpx.post(f"{server.url}/environments", content=b"{not json",
+                      headers={"content-type": "application/json"}), 422)
+    _error(httpx.get(f"{server.url}/environments/{stored_env['id']}/cspace/layers/99", params=SMALL_GRID), 422)
+    _error(httpx.get(f"{server.url}/environments/{stored_env['id']}/wavefront/layers/0", params={"goal": "a,b"}), 422)
+    _error(httpx.put(f"{server.url}/environments/{stored_env['id']}", json=small_env(), headers={"If-Match": "x"}), 422)
+
+
+def test_too_large_is_413(server, stored_env):
+    _error(httpx.post(f"{server.url}/environments", content=b" " * (6 * 1024 * 1024),
+                      headers={"content-type": "application/json"}), 413)
+    many = [[10 + 5 * __import__("math").cos(a / 1000), 10 + 5 * __import__("math").sin(a / 1000)] for a in range(0, 6284, 1)]
+    big = small_env(obstacles=[{"id": "round", "polygon": many}, {"id": "round2", "polygon": many}], start=[1, 1, 0],
+                    goal=[19, 19, 0])
+    assert _error(httpx.post(f"{server.url}/environments", json=big), 413)["field"] == "obstacles"
+    error = _error(httpx.post(f"{server.url}/jobs", json={"planners": ["rg"], "environment_id": stored_env["id"],
+                                                          "grid": {"resolution": 0.001, "theta_steps": 72}}), 413)
+    assert error["field"] == "grid" and "voxels" in error["message"]
+
+
+# -- C-space ------------------------------------------------------------------
+
+
+def test_cspace_summary_layers_and_cache(client, stored_env):
+    summary = client.cspace_summary(stored_env["id"], resolution=0.5, theta_steps=36)
+    assert summary["grid"]["shape"] == [36, 40, 40] and len(summary["free_fraction"]) == 36
+    assert summary["revision"] == stored_env["revision"]
+    assert client.cspace_summary(stored_env["id"], resolution=0.5, theta_steps=36)["cache"] == "hit"
+    for k in (0, 9):
+        layer = client.cspace_layer(stored_env["id"], k, resolution=0.5, theta_steps=36)
+        assert layer["shape"] == [40, 40] and layer["theta_deg"] == pytest.approx(10.0 * k)
+        blocked = sum(length for row in layer["rows"] for _, length in row)
+        assert 1 - blocked / 1600 == pytest.approx(summary["free_fraction"][k])
+        for row in layer["rows"]:
+            assert all(a + n < b for (a, n), (b, _) in zip(row, row[1:]))  # separate, ordered runs
+    png = client.cspace_layer(stored_env["id"], 0, resolution=0.5, theta_steps=36, format="png")
+    assert png[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_wavefront_layer_counts_moves_from_the_goal(client, stored_env):
+    layer = client.wavefront_layer(stored_env["id"], 9, goal=(18, 18, 90), resolution=0.5, theta_steps=36)
+    k, j, i = layer["goal_voxel"]
+    assert (k, layer["shape"]) == (9, [40, 40])
+    values = layer["values"]
+    assert values[j][i] == 0
+    assert values[j][i - 1] == 1 and values[j - 1][i] == 1
+    assert min(min(row) for row in values) == -1  # the pillar's C-obstacle
+    other = client.wavefront_layer(stored_env["id"], 0, goal=(18, 18, 90), resolution=0.5, theta_steps=36)
+    assert min(v for row in other["values"] for v in row if v >= 0) > 0
