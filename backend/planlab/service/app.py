@@ -121,7 +121,7 @@ class Service:
             executor = self.executor.status()
         except Exception as error:
             executor = {"kind": getattr(self.executor, "kind", "?"), "workers": 0, "error": type(error).__name__}
-        ok = database == "ok" and executor.get("workers", 0) > 0
+        ok = database == "ok" and executor.get("ready", executor.get("workers", 0)) > 0
         return {"status": "ok" if ok else "unavailable", "database": database, "executor": executor}
 
     # -- environments ---------------------------------------------------------

@@ -42,6 +42,11 @@ def worker_main(connection: Connection) -> None:
     from ...core.errors import InvalidInput
     from .. import tasks
 
+    try:
+        tasks.warm_up()
+    except Exception:  # a worker that cannot warm up can still try real jobs
+        log.exception("worker warm-up failed")
+    connection.send(("ready", None, None))
     while True:
         try:
             message = connection.recv()
@@ -72,6 +77,7 @@ class _Worker:
     process: multiprocessing.Process
     connection: Connection
     task: tuple[str, int] | None = None  # (job id, task index) it runs
+    ready: bool = False  # imported and compiled: a job's time limit does not pay for a worker's start
 
     @property
     def pid(self) -> int | None:
@@ -118,7 +124,8 @@ class LocalPool:
     def status(self) -> dict:
         with self._lock:
             alive = [w for w in self._workers if w.process.is_alive()]
-            return {"kind": self.kind, "workers": len(alive), "busy": sum(1 for w in alive if w.task),
+            ready = [w for w in alive if w.ready]
+            return {"kind": self.kind, "workers": len(alive), "ready": len(ready), "busy": sum(1 for w in alive if w.task),
                     "queued_tasks": len(self._queue), "pids": [w.pid for w in alive]}
 
     def shutdown(self) -> None:
@@ -174,7 +181,7 @@ class LocalPool:
             for worker in self._workers:
                 if not self._queue:
                     break
-                if worker.task is None and worker.process.is_alive():
+                if worker.ready and worker.task is None and worker.process.is_alive():
                     job_id, index, name, payload = self._queue.popleft()
                     try:
                         worker.connection.send((job_id, index, name, payload))
@@ -192,6 +199,9 @@ class LocalPool:
         except (EOFError, OSError):
             return  # the sentinel reports the death
         kind, job_id, index = message[:3]
+        if kind == "ready":
+            worker.ready = True
+            return
         if worker.task != (job_id, index):
             return  # a late word from a task that was cancelled
         if kind == "progress":
