@@ -676,8 +676,23 @@ def astar_distance(bits, start, goal, nt, ny, nx, w_move, w_turn, record):
     return path, g[goal], expanded, order[: min(expanded, record)]
 
 
+@njit(cache=True, inline="always")
+def turns_lower_bound(i, j, k, din, gi, gj, gk):
+    """Fewest turns still needed from voxel (i, j, k) entered along ``din`` (consistent).
+
+    Every axis on which the voxel differs from the goal needs a segment of its own;
+    the segment under way saves one turn if it runs along such an axis toward the goal
+    (either way round for θ).
+    """
+    differing = (i != gi) + (j != gj) + (k != gk)
+    if differing == 0:
+        return 0
+    toward = (din == 0 and gi > i) or (din == 1 and gi < i) or (din == 2 and gj > j) or (din == 3 and gj < j) or (din >= 4 and k != gk)
+    return differing - 1 if toward else differing
+
+
 @njit(cache=True)
-def astar_turns(bits, start, goal, nt, ny, nx, record):
+def astar_turns(bits, start, goal, nt, ny, nx, record, bound):
     """Fewest reconfigurations, then fewest moves (A*RR), by a lexicographic bucket search.
 
     The state is (voxel, direction of the move that entered it), so the search may
@@ -692,94 +707,115 @@ def astar_turns(bits, start, goal, nt, ny, nx, record):
     with m0 moves, a state (v, d') at level >= L0 + 1 with >= m0 moves is never
     needed — turning out of the settled state costs the same turn its straight
     continuation would, with no more moves — so it is not queued.
+
+    ``bound`` is an upper bound on the optimal number of turns (the turns of any
+    valid path, e.g. the route graph's; -1 for none).  A state whose level plus
+    :func:`turns_lower_bound` exceeds it cannot lie on an optimal path (A*'s
+    pruning with a consistent heuristic) and is not queued.
+
+    A state's (level, moves) is packed in one int64 ``level << 32 | moves`` with a
+    settled flag in bit 62, so that each state costs one memory access.
     Returns ``(voxel sequence, turns, moves, states settled, expansion order[:record])``.
     """
     n = bits.shape[0]
     states = n * 6
-    moves_of = np.full(states, -1, dtype=np.int32)  # tentative moves of the state's best level
-    level_of = np.full(states, -1, dtype=np.int16)
-    done = np.zeros(states, dtype=np.bool_)
+    settled_bit = np.int64(1) << 62
+    low = np.int64(0xFFFFFFFF)
+    unseen = settled_bit - 1
+    key = np.full(states, unseen, dtype=np.int64)  # state index: direction * n + voxel
     came = np.full(states, -2, dtype=np.int8)  # direction of the predecessor state; -1: the start
-    voxel_level = np.full(n, 32767, dtype=np.int16)  # level and moves of the first settled state of each voxel
-    voxel_moves = np.zeros(n, dtype=np.int32)
+    voxel_key = np.full(n, unseen, dtype=np.int64)  # (level, moves) of each voxel's first settled state
     order = np.empty(max(record, 1), dtype=np.int64)
     settled = 0
     if start == goal:
         path = np.empty(1, dtype=np.int64)
         path[0] = start
         return path, 0, 0, 0, order[:0]
+    plane = ny * nx
+    gi = goal % nx
+    gj = (goal // nx) % ny
+    gk = goal // plane
+    if bound < 0:
+        bound = 1 << 30
+    nbs = np.empty(6, dtype=np.int64)
     seeds = np.empty(64, dtype=np.int64)
     n_seeds = 0
+    neighbours(start, bits, nt, ny, nx, nbs)
     for d in range(6):
-        nb = step(start, bits, d, nt, ny, nx)
-        if nb >= 0:
-            t = d * n + nb
-            moves_of[t] = 1
-            level_of[t] = 0
+        if nbs[d] >= 0:
+            t = d * n + nbs[d]
+            key[t] = 1
             came[t] = -1
             seeds[n_seeds] = t
             n_seeds += 1
     fifo = np.empty(states, dtype=np.int32)
     next_seeds = np.empty(1024, dtype=np.int64)
-    nbs = np.empty(6, dtype=np.int64)
     goal_state = -1
     level = 0
-    while n_seeds > 0 and goal_state < 0:
-        # seeds of this level, in order of moves
-        keys = np.empty(n_seeds, dtype=np.int64)
+    while n_seeds > 0 and goal_state < 0 and level <= bound:
+        moves_keys = np.empty(n_seeds, dtype=np.int64)
         for q in range(n_seeds):
-            keys[q] = moves_of[seeds[q]]
-        seeds = seeds[:n_seeds][np.argsort(keys, kind="mergesort")]
+            moves_keys[q] = key[seeds[q]] & low
+        seeds = seeds[:n_seeds][np.argsort(moves_keys, kind="mergesort")]
+        level_key = np.int64(level) << 32
         n_next = 0
         head = 0
         tail = 0
         q = 0
         while q < n_seeds or head < tail:
-            if head < tail and (q >= n_seeds or moves_of[fifo[head]] <= moves_of[seeds[q]]):
-                s = fifo[head]
+            if head < tail and (q >= n_seeds or (key[fifo[head]] & low) <= (key[seeds[q]] & low)):
+                s = np.int64(fifo[head])
                 head += 1
             else:
                 s = seeds[q]
                 q += 1
-            if done[s] or level_of[s] != level:
+            ks = key[s]
+            if ks & settled_bit or (ks >> 32) != level:
                 continue
-            done[s] = True
+            key[s] = ks | settled_bit
             din = s // n
             v = s - din * n
-            if voxel_level[v] < level and voxel_moves[v] <= moves_of[s]:
+            m0 = ks & low
+            vk = voxel_key[v]
+            if (vk >> 32) < level and (vk & low) <= m0:
                 continue  # dominated by the voxel's earlier state
-            if voxel_level[v] == 32767:
-                voxel_level[v] = level
-                voxel_moves[v] = moves_of[s]
+            if vk == unseen:
+                voxel_key[v] = ks
             if settled < record:
                 order[settled] = v
             settled += 1
             if v == goal:
                 goal_state = s
                 break
-            m = moves_of[s] + 1
+            m = m0 + 1
             neighbours(v, bits, nt, ny, nx, nbs)
             for d in range(6):
                 nb = nbs[d]
                 if nb < 0:
                     continue
                 t = d * n + nb
-                if done[t]:
+                kt = key[t]
+                if kt & settled_bit:
                     continue
-                if voxel_level[nb] < level and voxel_moves[nb] <= m:
+                vk = voxel_key[nb]
+                if (vk >> 32) < level and (vk & low) <= m:
                     continue  # dominated: the voxel was settled with no more moves at a lower level
                 if d == din:
-                    if level_of[t] != level or m < moves_of[t]:
-                        level_of[t] = level
-                        moves_of[t] = m
+                    candidate = level_key | m
+                    if candidate < kt:
+                        key[t] = candidate
                         came[t] = din
                         fifo[tail] = t
                         tail += 1
-                elif voxel_level[nb] <= level and voxel_moves[nb] <= m:
-                    continue  # dominated: the voxel was settled with no more moves at a lower level
-                elif level_of[t] < 0 or (level_of[t] == level + 1 and m < moves_of[t]):
-                    level_of[t] = level + 1
-                    moves_of[t] = m
+                else:
+                    if (vk >> 32) == level and (vk & low) <= m:
+                        continue  # dominated by a state settled in this level
+                    candidate = (level_key + (np.int64(1) << 32)) | m
+                    if candidate >= kt:
+                        continue
+                    if level + 1 + turns_lower_bound(nb % nx, (nb // nx) % ny, nb // plane, d, gi, gj, gk) > bound:
+                        continue
+                    key[t] = candidate
                     came[t] = din
                     if n_next == next_seeds.shape[0]:
                         grown = np.empty(2 * n_next, dtype=np.int64)
@@ -792,8 +828,9 @@ def astar_turns(bits, start, goal, nt, ny, nx, record):
         level += 1
     if goal_state < 0:
         return np.empty(0, dtype=np.int64), -1, -1, settled, order[: min(settled, record)]
-    turns = int(level_of[goal_state])
-    moves = int(moves_of[goal_state])
+    final = key[goal_state] & ~settled_bit
+    turns = int(final >> 32)
+    moves = int(final & low)
     path = np.empty(moves + 1, dtype=np.int64)
     s = goal_state
     for idx in range(moves, 0, -1):
