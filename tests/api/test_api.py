@@ -255,3 +255,17 @@ def test_wavefront_layer_counts_moves_from_the_goal(client, stored_env):
     assert min(min(row) for row in values) == -1  # the pillar's C-obstacle
     other = client.wavefront_layer(stored_env["id"], 0, goal=(18, 18, 90), resolution=0.5, theta_steps=36)
     assert min(v for row in other["values"] for v in row if v >= 0) > 0
+
+
+def test_benchmark_fans_out_and_summarises(client):
+    first = client.upload_environment(small_env(name="bench-a"))
+    second = client.upload_environment(small_env(name="bench-b", goal=[18, 2, 0]))
+    job = client.submit_benchmark(environment_ids=[first["id"], second["id"]], queries=2, seed=3,
+                                  resolutions=[1.0, 0.5], theta_steps=12)
+    assert job["kind"] == "benchmark"
+    final = client.wait(job["id"], timeout=180)
+    assert final["status"] == "succeeded", final["error"]
+    result = client.result(job["id"])
+    assert set(result["tables"]["reconfigurations"]) == set(PLANNERS)
+    assert {(row["environment"], row["resolution"]) for row in result["rows"]} == {
+        ("bench-a", 1.0), ("bench-a", 0.5), ("bench-b", 1.0), ("bench-b", 0.5)}
