@@ -170,7 +170,10 @@ class SceneView:
         self.shown["wavefront"] = True
 
     def draw_stack(self, layers: Sequence[dict] | None, opacity: float, poses: Sequence[Sequence[float]] = ()) -> None:
-        """The C-obstacles as a voxel stack, θ as height; start and goal as points in it."""
+        """The C-obstacles as a voxel stack, θ as height; start and goal as points in it.
+
+        ``layers`` are evenly spaced over 360° (every n-th layer of the grid); each fills its share of the height.
+        """
         if not layers:
             self.scene.add_batched_meshes_simple("/stack/voxels", *geo.unit_square(1.0), np.zeros((0, 4)),
                                                  np.zeros((0, 3)), visible=False)
@@ -184,7 +187,7 @@ class SceneView:
             if not len(runs):
                 continue
             c, s = geo.run_quads(runs, layer["bounds"], layer["resolution"], 0.0)
-            layer_height = 360.0 / max(len(layers), 1) * per_degree
+            layer_height = 360.0 / len(layers) * per_degree  # evenly spaced layers fill the stack
             c[:, 2] = layer["theta_deg"] * per_degree + layer_height / 2
             s[:, 2] = layer_height
             centres.append(c)
@@ -197,7 +200,7 @@ class SceneView:
         self._handles["/stack/voxels"] = self.scene.add_batched_meshes_simple(
             "/stack/voxels", vertices, faces, np.tile([1.0, 0, 0, 0], (len(centres_all), 1)), centres_all,
             batched_scales=scales_all, batched_colors=colours if len(colours) else (150, 120, 200), lod="off",
-            opacity=opacity, cast_shadow=False, receive_shadow=False)
+            opacity=opacity if opacity < 0.99 else None, cast_shadow=False, receive_shadow=False)
         if poses:
             points = np.array([[p[0], p[1], (p[2] % 360.0) * per_degree] for p in poses])
             colours_p = np.array([START_COLOUR, GOAL_COLOUR][: len(points)], dtype=np.uint8)

@@ -43,6 +43,8 @@ METRIC_COLUMNS = (("reconfigurations", "reconf."), ("length", "length"), ("rotat
 GALLERY_SIZE = 24
 #: How many expanded voxels a planner that supports it records for the search replay.
 REPLAY_RECORD = 200_000
+#: At most this many θ-layers in the 3-D voxel stack.
+STACK_LAYERS = 18
 
 
 def _guarded(method):
@@ -689,13 +691,12 @@ class Session:
                                           (255, 160, 30), 4.0)
 
             @mover.on_update
-            def _(_event) -> None:
-                outline.position = (mover.position[0] - centre[0], mover.position[1] - centre[1], 0.0)
-
-            @mover.on_drag_end
-            def _(_event) -> None:
+            def _(event) -> None:
+                dx, dy = mover.position[0] - centre[0], mover.position[1] - centre[1]
+                if event.phase != "end":
+                    outline.position = (dx, dy, 0.0)  # live preview while dragging
+                    return
                 with self.lock:
-                    dx, dy = mover.position[0] - centre[0], mover.position[1] - centre[1]
                     if self.gui_snap.value:
                         dx, dy = geo.snap(dx, self.gui_snap_step.value), geo.snap(dy, self.gui_snap_step.value)
                     self.draft.move_obstacle(index, dx, dy)
@@ -708,8 +709,10 @@ class Session:
                                                           active_axes=(True, True, False), disable_rotations=True,
                                                           depth_test=False)
 
-                    @handle.on_drag_end
-                    def _(_event, handle=handle, vertex=vertex) -> None:
+                    @handle.on_update
+                    def _(event, handle=handle, vertex=vertex) -> None:
+                        if event.phase != "end":
+                            return
                         with self.lock:
                             x, y = handle.position[0], handle.position[1]
                             if self.gui_snap.value:
@@ -836,15 +839,18 @@ class Session:
             return
         grid = self._grid()
         steps = grid["theta_steps"]
+        # A browser without a GPU renders a few thousand boxes per layer slowly: show every n-th layer.
+        stride = max(1, math.ceil(steps / STACK_LAYERS))
+        shown = range(0, steps, stride)
         self.gui_cspace_progress.visible = True
         layers = []
         try:
-            for k in range(steps):
+            for k in shown:
                 key = (*target, grid["resolution"], steps, k)
                 if key not in self.layer_cache:
                     self.layer_cache[key] = self.api.cspace_layer(target[0], k, **grid)
                 layers.append(self.layer_cache[key])
-                self.gui_cspace_progress.value = 100.0 * (k + 1) / steps
+                self.gui_cspace_progress.value = 100.0 * len(layers) / len(shown)
         finally:
             self.gui_cspace_progress.visible = False
         with self.lock:

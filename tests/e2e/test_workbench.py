@@ -140,6 +140,7 @@ def test_bad_polygon_shows_the_api_error_and_keeps_the_drawing(tab, room, client
     wait_until(lambda: len(session.draft.obstacles) == 4, 10, message="the bow-tie obstacle")
     page.get_by_role("button", name="Save").click()
     page.get_by_text(re.compile("self-intersect", re.I)).first.wait_for(timeout=15_000)
+    page.wait_for_timeout(700)  # let the notification finish sliding in
     page.screenshot(path=str(screenshots / "05-api-error.png"))
     assert client.get_environment(room["id"])["revision"] == 2  # nothing partial was written
     assert len(session.draft.obstacles) == 4 and session.draft.dirty  # the drawing is kept
