@@ -1,0 +1,113 @@
+"""The store (SQLite always, PostgreSQL when PLANLAB_TEST_POSTGRES_URL reaches one) and the C-space cache."""
+
+from __future__ import annotations
+
+import os
+import uuid
+
+import numpy as np
+import pytest
+from sqlalchemy import create_engine, text
+
+from planlab.core import cspace as cspace_module
+from planlab.core.environment import parse_environment
+from planlab.core.grid import make_grid
+from planlab.service.cache import CSpaceCache, pack, unpack
+from planlab.service.errors import Conflict, NotFound
+from planlab.service.settings import Settings
+from planlab.service.store import Store
+
+ENV = {"name": "store", "bounds": [0, 0, 10, 10], "robot": {"kind": "polygon", "footprint": [[-1, -0.5], [1, -0.5], [1, 0.5], [-1, 0.5]]},
+       "obstacles": [{"id": "block", "polygon": [[4, 4], [6, 4], [6, 6], [4, 6]]}], "start": [1.5, 1.5, 0], "goal": [8.5, 8.5, 0]}
+
+
+def _postgres_url() -> str | None:
+    url = os.environ.get("PLANLAB_TEST_POSTGRES_URL")
+    if not url:
+        return None
+    try:
+        with create_engine(Settings(database_url=url).url).connect() as connection:
+            connection.execute(text("SELECT 1"))
+    except Exception:
+        return None
+    return url
+
+
+POSTGRES = _postgres_url()
+
+
+@pytest.fixture(params=["sqlite", pytest.param("postgresql", marks=pytest.mark.postgres)])
+def store(request, tmp_path):
+    if request.param == "sqlite":
+        running = Store(Settings(data_dir=tmp_path).url)
+        yield running
+        running.close()
+        return
+    if POSTGRES is None:
+        pytest.skip("no PostgreSQL server reachable via PLANLAB_TEST_POSTGRES_URL")
+    schema = f"planlab_test_{uuid.uuid4().hex[:8]}"
+    admin = create_engine(Settings(database_url=POSTGRES).url)
+    with admin.begin() as connection:
+        connection.execute(text(f"CREATE SCHEMA {schema}"))
+    separator = "&" if "?" in POSTGRES else "?"
+    running = Store(Settings(database_url=f"{POSTGRES}{separator}options=-csearch_path%3D{schema}").url)
+    yield running
+    running.close()
+    with admin.begin() as connection:
+        connection.execute(text(f"DROP SCHEMA {schema} CASCADE"))
+    admin.dispose()
+
+
+def test_environment_revisions_and_conflicts(store):
+    stored = store.create_environment(ENV)
+    assert stored["revision"] == 1 and stored["created_at"].endswith("+00:00")
+    assert store.update_environment(stored["id"], ENV | {"name": "two"}, if_match=1)["revision"] == 2
+    with pytest.raises(Conflict):
+        store.update_environment(stored["id"], ENV, if_match=1)
+    store.delete_environment(stored["id"])
+    with pytest.raises(NotFound):
+        store.get_environment(stored["id"])
+
+
+def test_job_transitions_never_overwrite_an_end(store):
+    job = store.create_job("plan", {"planners": ["rg"]})
+    assert store.unfinished_jobs()[0]["id"] == job["id"]
+    assert store.transition(job["id"], only_from=("queued",), status="running")
+    assert store.transition(job["id"], status="cancelled")
+    assert not store.finish(job["id"], {"results": []}, {})  # a late result loses to the cancellation
+    assert store.get_job(job["id"])["status"] == "cancelled" and store.result(job["id"]) is None
+    other = store.create_job("plan", {"planners": ["rg"]})
+    assert store.finish(other["id"], {"results": [1]}, {"run": 1.0})
+    assert store.result(other["id"]) == {"results": [1]}
+    assert store.count_jobs(("queued", "running")) == 0
+
+
+def test_requeue_counts_attempts(store):
+    job = store.create_job("plan", {})
+    store.transition(job["id"], status="running")
+    store.requeue(job["id"])
+    (unfinished,) = store.unfinished_jobs()
+    assert unfinished["status"] == "queued" and unfinished["attempts"] == 2
+
+
+def test_cache_round_trip_is_exact_and_hits(tmp_path):
+    env = parse_environment(ENV)
+    grid = make_grid(env, 0.5, 12)
+    cache = CSpaceCache(tmp_path)
+    space, status = cache.get_or_build(env, grid)
+    assert status == "miss"
+    again = unpack(pack(space), grid)
+    assert np.array_equal(again.bits, space.bits) and again.key == space.key
+    fresh = CSpaceCache(tmp_path)  # another process: the file, not the memory
+    loaded, status = fresh.get_or_build(env, grid)
+    assert status == "hit" and np.array_equal(loaded.bits, space.bits)
+    assert cspace_module.content_key(env, make_grid(env, 0.25, 12)) != space.key
+    assert len(pack(space)) < space.bits.size // 2  # bit-packed and compressed
+
+
+def test_damaged_cache_file_is_a_miss(tmp_path):
+    env = parse_environment(ENV)
+    grid = make_grid(env, 0.5, 12)
+    space, _ = CSpaceCache(tmp_path).get_or_build(env, grid)
+    CSpaceCache(tmp_path).path(space.key).write_bytes(b"garbage")
+    assert CSpaceCache(tmp_path).get_or_build(env, grid)[1] == "miss"
