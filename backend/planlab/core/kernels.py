@@ -789,10 +789,26 @@ def astar_turns(bits, start, goal, nt, ny, nx, record, bound):
                 break
             m = m0 + 1
             neighbours(v, bits, nt, ny, nx, nbs)
+            vi = v % nx
+            vj = (v // nx) % ny
+            vk_ = v // plane
             for d in range(6):
                 nb = nbs[d]
                 if nb < 0:
                     continue
+                ni, nj, nk = vi, vj, vk_
+                if d == 0:
+                    ni += 1
+                elif d == 1:
+                    ni -= 1
+                elif d == 2:
+                    nj += 1
+                elif d == 3:
+                    nj -= 1
+                elif d == 4:
+                    nk = nk + 1 if nk + 1 < nt else 0
+                else:
+                    nk = nk - 1 if nk > 0 else nt - 1
                 t = d * n + nb
                 kt = key[t]
                 if kt & settled_bit:
@@ -802,7 +818,7 @@ def astar_turns(bits, start, goal, nt, ny, nx, record, bound):
                     continue  # dominated: the voxel was settled with no more moves at a lower level
                 if d == din:
                     candidate = level_key | m
-                    if candidate < kt:
+                    if candidate < kt and level + turns_lower_bound(ni, nj, nk, d, gi, gj, gk) <= bound:
                         key[t] = candidate
                         came[t] = din
                         fifo[tail] = t
@@ -813,7 +829,7 @@ def astar_turns(bits, start, goal, nt, ny, nx, record, bound):
                     candidate = (level_key + (np.int64(1) << 32)) | m
                     if candidate >= kt:
                         continue
-                    if level + 1 + turns_lower_bound(nb % nx, (nb // nx) % ny, nb // plane, d, gi, gj, gk) > bound:
+                    if level + 1 + turns_lower_bound(ni, nj, nk, d, gi, gj, gk) > bound:
                         continue
                     key[t] = candidate
                     came[t] = din
