@@ -39,7 +39,7 @@ log = logging.getLogger(__name__)
 
 MODES = ("Select", "Draw obstacle", "Place start", "Place goal")
 METRIC_COLUMNS = (("reconfigurations", "reconf."), ("length", "length"), ("rotation_deg", "rotation °"),
-                  ("moves", "moves"), ("time_ms", "time ms"), ("expanded", "expanded"))
+                  ("time_ms", "time ms"), ("expanded", "expanded"))
 GALLERY_SIZE = 24
 #: How many expanded voxels a planner that supports it records for the search replay.
 REPLAY_RECORD = 200_000
