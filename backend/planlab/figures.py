@@ -14,7 +14,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 from matplotlib.patches import Polygon as PatchPolygon  # noqa: E402
 
-from .core.environment import Environment, PolygonRobot, clean_ring  # noqa: E402
+from .core.environment import Environment, PolygonRobot  # noqa: E402
+from .core.geometry import clean_ring  # noqa: E402
 from .core.geometry import body_at, place, raw_footprint  # noqa: E402
 
 COLOURS = {

@@ -34,6 +34,7 @@ from shapely.geometry import Polygon as ShapelyPolygon
 from shapely.validation import explain_validity
 
 from .errors import InvalidInput
+from .geometry import body_at, clean_ring, obstacle_geometry
 
 FiniteFloat = Annotated[float, Field(allow_inf_nan=False)]
 Point2 = tuple[FiniteFloat, FiniteFloat]
@@ -247,18 +248,6 @@ def _geojson_obstacles(collection: dict, field: str) -> list[dict]:
 # --------------------------------------------------------------------------- geometry checks
 
 
-def clean_ring(points: list[tuple[float, float]] | list[list[float]]) -> list[tuple[float, float]]:
-    """Drop a closing vertex equal to the first and consecutive repeated vertices."""
-    ring = [(float(x), float(y)) for x, y in points]
-    cleaned: list[tuple[float, float]] = []
-    for point in ring:
-        if not cleaned or point != cleaned[-1]:
-            cleaned.append(point)
-    while len(cleaned) > 1 and cleaned[0] == cleaned[-1]:
-        cleaned.pop()
-    return cleaned
-
-
 def polygon_problem(points) -> str | None:
     """Why ``points`` is not a usable simple polygon, or None when it is."""
     ring = clean_ring(points)
@@ -277,8 +266,6 @@ def polygon_problem(points) -> str | None:
 
 def check_environment(env: Environment, *, max_vertices: int = MAX_VERTICES) -> None:
     """Check the geometry of ``env``; raise :class:`InvalidInput` for the first problem."""
-    from .geometry import body_at, obstacle_geometry
-
     x0, y0, x1, y1 = env.bounds
     if not (x1 > x0 and y1 > y0):
         raise InvalidInput("bounds", f"zero or negative area: [{x0}, {y0}, {x1}, {y1}] needs x1 > x0 and y1 > y0")
@@ -304,16 +291,13 @@ def check_environment(env: Environment, *, max_vertices: int = MAX_VERTICES) -> 
     for field in ("start", "goal"):
         configuration = getattr(env, field)
         if configuration is not None:
-            check_configuration(env, configuration, field, obstacles=obstacles, bounds_box=bounds_box, body_at=body_at)
+            check_configuration(env, configuration, field, obstacles=obstacles, bounds_box=bounds_box)
 
 
-def check_configuration(env: Environment, configuration, field: str, *, obstacles=None, bounds_box=None, body_at=None) -> None:
+def check_configuration(env: Environment, configuration, field: str, *, obstacles=None, bounds_box=None) -> None:
     """Refuse a configuration outside the bounds or in collision (naming the obstacle)."""
-    if body_at is None or obstacles is None:
-        from .geometry import body_at as _body_at, obstacle_geometry
-
-        body_at = _body_at
-        obstacles = obstacle_geometry(env) if obstacles is None else obstacles
+    if obstacles is None:
+        obstacles = obstacle_geometry(env)
     x, y, theta = configuration
     if not all(math.isfinite(v) for v in (x, y, theta)):
         raise InvalidInput(field, "non-finite number (NaN or infinity)")

@@ -27,7 +27,18 @@ import shapely.affinity
 from shapely.geometry import Point as ShapelyPoint
 from shapely.geometry import Polygon as ShapelyPolygon
 
-from .environment import Environment, PointRobot, PolygonRobot, clean_ring
+
+def clean_ring(points: list[tuple[float, float]] | list[list[float]]) -> list[tuple[float, float]]:
+    """Drop a closing vertex equal to the first and consecutive repeated vertices."""
+    ring = [(float(x), float(y)) for x, y in points]
+    cleaned: list[tuple[float, float]] = []
+    for point in ring:
+        if not cleaned or point != cleaned[-1]:
+            cleaned.append(point)
+    while len(cleaned) > 1 and cleaned[0] == cleaned[-1]:
+        cleaned.pop()
+    return cleaned
+
 
 #: Sides of the polygon that stands for the margin's disc in the grid (circumscribed).
 DISC_SIDES = 32
@@ -116,16 +127,16 @@ def disc_polygon(radius: float, sides: int = DISC_SIDES) -> np.ndarray:
     return np.column_stack([circumradius * np.cos(angles), circumradius * np.sin(angles)])
 
 
-def footprint_pieces(robot: PointRobot | PolygonRobot) -> list[np.ndarray]:
+def footprint_pieces(robot) -> list[np.ndarray]:
     """Convex pieces of the robot's raw footprint in its own frame (a point robot is one point)."""
-    if isinstance(robot, PointRobot):
+    if robot.kind == "point":
         return [np.zeros((1, 2))]
     return convex_pieces(robot.footprint)
 
 
-def footprint_radius(robot: PointRobot | PolygonRobot) -> float:
+def footprint_radius(robot) -> float:
     """Largest distance of a raw footprint vertex from the reference point."""
-    if isinstance(robot, PointRobot):
+    if robot.kind == "point":
         return 0.0
     ring = np.asarray(robot.footprint, dtype=float)
     return float(np.hypot(ring[:, 0], ring[:, 1]).max())
@@ -139,14 +150,14 @@ def rotation_matrix(theta_rad: float) -> np.ndarray:
 # --------------------------------------------------------------------------- exact shapes
 
 
-def obstacle_geometry(env: Environment) -> list[ShapelyPolygon]:
+def obstacle_geometry(env) -> list[ShapelyPolygon]:
     """Each obstacle as a shapely polygon (cleaned ring), in file order."""
     return [ShapelyPolygon(clean_ring(o.polygon)) for o in env.obstacles]
 
 
-def raw_footprint(robot: PointRobot | PolygonRobot):
+def raw_footprint(robot):
     """The robot's raw footprint as a shapely geometry in its own frame."""
-    if isinstance(robot, PointRobot):
+    if robot.kind == "point":
         return ShapelyPoint(0.0, 0.0)
     return ShapelyPolygon(clean_ring(robot.footprint))
 
@@ -158,7 +169,7 @@ def place(geometry, configuration):
     return shapely.affinity.affine_transform(geometry, [c, -s, s, c, x, y])
 
 
-def body_at(robot: PointRobot | PolygonRobot, configuration, *, epsilon: float = VERIFY_EPSILON):
+def body_at(robot, configuration, *, epsilon: float = VERIFY_EPSILON):
     """Region the robot with its margin (less ``epsilon``) covers at ``configuration``."""
     body = place(raw_footprint(robot), configuration)
     grow = robot.margin - epsilon
