@@ -177,3 +177,16 @@ def test_tiny_theta_counts_wrap_correctly(theta_steps):
             assert up == -1 and down == -1
         if up >= 0:
             assert kernels.step(up, space.flat, 5, nt, ny, nx) == flat
+
+
+def test_non_convex_footprint_and_obstacle_match_the_reference():
+    env = parse_environment({
+        "bounds": [0, 0, 10, 10],
+        "obstacles": [{"id": "u", "polygon": [[3, 3], [4, 3], [4, 6], [6, 6], [6, 3], [7, 3], [7, 7], [3, 7]]}],
+        "robot": {"kind": "polygon", "margin": 0.15,
+                  "footprint": [[-1, -1], [1, -1], [1, -0.4], [-0.4, -0.4], [-0.4, 1], [-1, 1]]},  # an L, clockwise below
+    })
+    grid = make_grid(env, 0.25, 12)
+    fast = build(env, grid).occupancy
+    assert not np.any(build_reference(env, grid) & ~fast)
+    assert not np.any(fast & ~build_reference(env, grid, margin=env.robot.margin * LOOSE + 1e-6))
