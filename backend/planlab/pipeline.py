@@ -10,6 +10,7 @@ raise to cancel.
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass
 from typing import Callable, Iterable, Sequence
 
 from .core import cspace as cspace_module
@@ -46,6 +47,45 @@ def resolve_planners(env: Environment, planner_ids: Iterable[str] | None) -> lis
     return seen
 
 
+@dataclass
+class PlanRequest:
+    """A validated planning run: what :func:`run_plan` will do, checked before any work."""
+
+    env: Environment
+    planners: list[str]
+    params: dict
+    grid: Grid
+    problems: list
+    mode: CSpaceMode
+
+
+def validate_plan(
+    env: Environment,
+    planner_ids: Sequence[str] | None = None,
+    *,
+    resolution: float | None = None,
+    theta_steps: int | None = None,
+    queries: Sequence[tuple] | None = None,
+    params: dict[str, dict] | None = None,
+    mode: CSpaceMode = "exact",
+    max_voxels: int = DEFAULT_MAX_VOXELS,
+) -> PlanRequest:
+    """Check planners, their params, the grid size and every query; raise :class:`InvalidInput`.
+
+    Cheap (no C-space is built), so a service can refuse a bad job before accepting it.
+    """
+    if mode not in ("exact", "paper"):
+        raise InvalidInput("cspace_mode", f"must be 'exact' or 'paper', got {mode!r}")
+    ids = resolve_planners(env, planner_ids)
+    unknown = set(params or {}) - set(ids)
+    if unknown:
+        raise InvalidInput("params", f"parameters given for planners not requested: {', '.join(sorted(unknown))}")
+    parsed = {pid: get_planner(pid).parse_params((params or {}).get(pid)) for pid in ids}
+    grid = make_grid(env, resolution, theta_steps, max_voxels=max_voxels)
+    problems = [make_problem(env, None, start, goal) for start, goal in (list(queries) if queries else [(None, None)])]
+    return PlanRequest(env=env, planners=ids, params=parsed, grid=grid, problems=problems, mode=mode)
+
+
 def run_plan(
     env: Environment,
     planner_ids: Sequence[str] | None = None,
@@ -63,18 +103,13 @@ def run_plan(
     """Plan every query with every planner; return the result document.
 
     ``queries`` is a list of ``(start, goal)`` pairs (None: the environment's own).
-    Raises :class:`InvalidInput` for bad input; a query without a path is a result
-    with ``found: false`` and a reason, not an error.
+    Raises :class:`InvalidInput` for bad input (see :func:`validate_plan`); a query
+    without a path is a result with ``found: false`` and a reason, not an error.
     """
     report = progress or (lambda fraction, message: None)
-    ids = resolve_planners(env, planner_ids)
-    parsed = {pid: get_planner(pid).parse_params((params or {}).get(pid)) for pid in ids}
-    unknown = set(params or {}) - set(ids)
-    if unknown:
-        raise InvalidInput("params", f"parameters given for planners not requested: {', '.join(sorted(unknown))}")
-    grid = make_grid(env, resolution, theta_steps, max_voxels=max_voxels)
-    queries = list(queries) if queries else [(None, None)]
-    problems = [make_problem(env, None, start, goal) for start, goal in queries]  # validate before the build
+    request = validate_plan(env, planner_ids, resolution=resolution, theta_steps=theta_steps, queries=queries,
+                            params=params, mode=mode, max_voxels=max_voxels)
+    grid, ids, parsed, problems = request.grid, request.planners, request.params, request.problems
 
     report(0.0, f"building C-space {grid.shape[0]}x{grid.shape[1]}x{grid.shape[2]}")
     started = time.perf_counter()

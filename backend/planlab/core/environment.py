@@ -33,7 +33,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 from shapely.geometry import Polygon as ShapelyPolygon
 from shapely.validation import explain_validity
 
-from .errors import InvalidInput
+from .errors import InvalidInput, TooLarge
 from .geometry import body_at, clean_ring, obstacle_geometry
 
 FiniteFloat = Annotated[float, Field(allow_inf_nan=False)]
@@ -273,7 +273,7 @@ def check_environment(env: Environment, *, max_vertices: int = MAX_VERTICES) -> 
     if isinstance(env.robot, PolygonRobot):
         vertices += len(env.robot.footprint)
     if vertices > max_vertices:
-        raise InvalidInput("obstacles", f"{vertices} vertices, over the limit of {max_vertices}")
+        raise TooLarge("obstacles", f"{vertices} vertices, over the limit of {max_vertices}")
     for index, obstacle in enumerate(env.obstacles):
         problem = polygon_problem(obstacle.polygon)
         if problem:

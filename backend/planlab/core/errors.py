@@ -22,3 +22,7 @@ class InvalidInput(PlanlabError, ValueError):
 
     def to_dict(self) -> dict:
         return {"field": self.field, "message": str(self)}
+
+
+class TooLarge(InvalidInput):
+    """Input over a size limit (vertices, voxels): the API answers 413 for it."""

@@ -22,7 +22,7 @@ import math
 from dataclasses import dataclass
 
 from .environment import Environment, PointRobot
-from .errors import InvalidInput
+from .errors import InvalidInput, TooLarge
 
 #: Move names, indexed as the kernels number them.
 DIRECTIONS = ("+x", "-x", "+y", "-y", "+theta", "-theta")
@@ -125,7 +125,7 @@ def make_grid(
     width, height = env.bounds[2] - env.bounds[0], env.bounds[3] - env.bounds[1]
     nx, ny = width / resolution, height / resolution
     if nx * ny * theta_steps > max_voxels:
-        raise InvalidInput(
+        raise TooLarge(
             "grid",
             f"{theta_steps} x {math.floor(ny):,} x {math.floor(nx):,} = {math.floor(nx) * math.floor(ny) * theta_steps:,} voxels "
             f"is over the limit of {max_voxels:,}; use a coarser resolution or fewer theta_steps",

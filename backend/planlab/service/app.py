@@ -31,7 +31,7 @@ from ..core.cspace import CSpace
 from ..core.environment import Environment, parse_environment
 from ..core.errors import InvalidInput
 from ..core.grid import Grid, make_grid
-from ..pipeline import run_plan
+from ..pipeline import validate_plan
 from . import tasks as task_functions
 from .cache import CSpaceCache
 from .errors import Conflict, ServiceError, TooBusy, TooLarge, Unavailable, refine
@@ -56,14 +56,6 @@ class _Active:
     outputs: dict[int, dict] = field(default_factory=dict)
     last_write: float = 0.0
     done: threading.Event = field(default_factory=threading.Event)
-
-
-class _Validated(Exception):
-    """Raised by the first progress report of a dry run: everything before it passed."""
-
-
-def _stop_after_validation(fraction: float, message: str) -> None:
-    raise _Validated
 
 
 class Service:
@@ -198,15 +190,11 @@ class Service:
         return self._submit("plan", request, environment_id, revision)
 
     def _validate_plan(self, env: Environment, request: dict) -> None:
-        # run_plan checks planners, params, grid size and every query before its first
-        # progress report; stopping there validates with exactly the rules of the run.
         queries = [(q["start"], q["goal"]) for q in request["queries"]] if request["queries"] else None
         try:
-            run_plan(env, request["planners"], resolution=request["resolution"], theta_steps=request["theta_steps"],
-                     queries=queries, params=request["params"], mode=request["mode"],
-                     max_voxels=request["max_voxels"], progress=_stop_after_validation)
-        except _Validated:
-            return
+            validate_plan(env, request["planners"], resolution=request["resolution"], theta_steps=request["theta_steps"],
+                          queries=queries, params=request["params"], mode=request["mode"],
+                          max_voxels=request["max_voxels"])
         except InvalidInput as error:
             raise refine(error) from None
 

@@ -6,6 +6,7 @@ The API maps each class to its HTTP status; the CLI prints the message.
 from __future__ import annotations
 
 from ..core.errors import InvalidInput, PlanlabError
+from ..core.errors import TooLarge as CoreTooLarge
 
 
 class ServiceError(PlanlabError):
@@ -41,7 +42,6 @@ class Unavailable(ServiceError):
 
 def refine(error: InvalidInput) -> ServiceError:
     """An InvalidInput as a service refusal: over a size limit is TooLarge, else invalid."""
-    # The core says "over the limit" for the vertex and voxel limits (see core.grid, core.environment).
-    if "over the limit" in error.reason:
+    if isinstance(error, CoreTooLarge):
         return TooLarge(str(error), error.field)
     return ServiceError(str(error), error.field, code="invalid_input")
