@@ -49,11 +49,10 @@ services:
         condition: service_started
 
   workbench:
-    # Placeholder until planlab_workbench ships: it then runs `python -m planlab_workbench --api http://api:8000`.
     image: planlab:latest
-    command: ["python", "-c", "print('planlab workbench: not installed yet')"]
-    environment:
-      PLANLAB_API_URL: http://api:8000
+    command: ["python", "-m", "planlab_workbench", "--api", "http://api:8000", "--host", "0.0.0.0", "--port", "8080"]
+    ports:
+      - "127.0.0.1:8080:8080"
     depends_on:
       - api
 

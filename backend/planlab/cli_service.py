@@ -40,10 +40,10 @@ def add_subcommands(subparsers) -> None:
     serve.set_defaults(func=run_serve)
 
 
-def _serve_app(app, host: str, port: int) -> int:
+def _serve_app(app, host: str, port: int, access_log: bool = True) -> int:
     import uvicorn
 
-    uvicorn.run(app, host=host, port=port, log_level="info", timeout_graceful_shutdown=5)
+    uvicorn.run(app, host=host, port=port, log_level="info", timeout_graceful_shutdown=5, access_log=access_log)
     return 0
 
 
@@ -69,7 +69,8 @@ def run_serve(args) -> int:
     preload = args.environments if args.environments.is_dir() else None
     workbench = _start_workbench(f"http://{args.host}:{args.port}", args.workbench_port)
     try:
-        return _serve_app(create_app(settings, preload=preload), args.host, args.port)
+        # the workbench polls /healthz every second: keep the console for what matters
+        return _serve_app(create_app(settings, preload=preload), args.host, args.port, access_log=False)
     finally:
         if workbench is not None:
             workbench.terminate()
