@@ -223,6 +223,17 @@ def format_tables(summary: dict) -> str:
         f"C-space build: median {timing['cspace']['median']} ms over {timing['cspace']['n']} grids; "
         f"wavefront: median {timing['wavefront']['median']} ms over {timing['wavefront']['n']} goals"
     )
+    grids = summary.get("cspace", [])
+    if grids and all("voxels_decided_by_bbox" in g for g in grids):
+        voxels = sum(g["voxels"] for g in grids)
+        by_bbox = sum(g["voxels_decided_by_bbox"] for g in grids)
+        rows = sum(g["scanline_rows"] for g in grids)
+        tests = sum(g["paper_intersection_tests"] for g in grids)
+        lines.append(
+            f"Exact C-space: {100 * by_bbox / voxels:.1f} % of {voxels:,} voxels lie outside every C-obstacle piece's "
+            f"bounding box; no voxel is tested against a polygon ({rows:,} scanline rows instead of the paper's "
+            f"{tests:,} voxel-obstacle intersection tests)"
+        )
     checks_ = summary["checks"]
     lines.append(
         f"{checks_['queries']} queries, {checks_['paths']} paths, {checks_['unverified']} unverified, "
