@@ -117,6 +117,22 @@ def test_upload_job_result_for_every_planner(client, stored_env, planner):
     assert entry["path"][0][:2] == pytest.approx([2.25, 2.25]) and entry["metrics"]["moves"] > 0
 
 
+def test_record_expansion_puts_the_settle_order_in_the_result(client, stored_env):
+    params = {"astar_c": {"record_expansion": 1_000_000}, "astar_rr": {"record_expansion": 25}}
+    job = client.submit(planners=["astar_c", "astar_rr", "rg"], environment_id=stored_env["id"], grid=SMALL_GRID,
+                        params=params)
+    assert client.wait(job["id"], timeout=120)["status"] == "succeeded"
+    by_planner = {entry["planner"]: entry for entry in client.result(job["id"])["results"]}
+    full = by_planner["astar_c"]
+    assert len(full["expansion"]) == full["metrics"]["expanded"]
+    assert full["expansion"][0] == [0, 4, 4] and full["expansion"][-1] == [9, 36, 36]  # start first, goal last
+    assert all(0 <= k < 36 and 0 <= j < 40 and 0 <= i < 40 for k, j, i in full["expansion"])
+    assert len(by_planner["astar_rr"]["expansion"]) == 25  # the first N only
+    assert "expansion" not in by_planner["rg"]  # records nothing
+    plain = client.wait(client.submit(planners=["astar_c"], environment_id=stored_env["id"], grid=SMALL_GRID)["id"])
+    assert "expansion" not in client.result(plain["id"])["results"][0]
+
+
 def test_submit_answers_202_with_location(server, stored_env):
     response = httpx.post(f"{server.url}/jobs", json={"planners": ["rg"], "environment_id": stored_env["id"],
                                                       "grid": SMALL_GRID})

@@ -45,18 +45,35 @@ def _space(payload: dict):
     return env, space, status
 
 
+def records_expansion(params: dict) -> bool:
+    """Whether any planner's params ask for its expansion order (``record_expansion > 0``)."""
+    return any((planner_params or {}).get("record_expansion", 0) > 0 for planner_params in params.values())
+
+
 def plan(payload: dict, progress: Progress) -> dict:
-    """One planning job: the ``planlab plan --json`` document."""
+    """One planning job: the ``planlab plan --json`` document.
+
+    Entries of planners that recorded their expansion order carry it as ``expansion``
+    (``[k, j, i]`` voxels in settle order), for the workbench's search replay.
+    """
     from ..pipeline import run_plan
 
     env = parse_environment(payload["environment"])
     cache = worker_cache(payload.get("cache_dir"))
     queries = [(q["start"], q["goal"]) for q in payload["queries"]] if payload.get("queries") else None
-    return run_plan(
+    params = payload.get("params") or {}
+    with_expansion = records_expansion(params)
+    document = run_plan(
         env, payload["planners"], resolution=payload.get("resolution"), theta_steps=payload.get("theta_steps"),
-        queries=queries, params=payload.get("params") or {}, mode=payload.get("mode", "exact"),
+        queries=queries, params=params, mode=payload.get("mode", "exact"),
         max_voxels=payload.get("max_voxels", 50_000_000), provider=cache.get_or_build, progress=progress,
+        with_expansion=with_expansion,
     )
+    if with_expansion:  # only the planners that recorded one carry the key
+        for entry in document["results"]:
+            if entry.get("expansion") is None:
+                entry.pop("expansion", None)
+    return document
 
 
 def cspace(payload: dict, progress: Progress) -> dict:
