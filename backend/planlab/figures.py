@@ -71,12 +71,7 @@ def plot_paths(env: Environment, document: dict, path: str | Path) -> Path:
         _outline(ax, env, first["goal"], "#d50000", lw=1.6)
     if handles:
         ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.04), ncol=2, fontsize=7, frameon=False)
-    fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path)
-    plt.close(fig)
-    return path
+    return _save(fig, path)
 
 
 def plot_layer(env: Environment, space, layer: int, path: str | Path) -> Path:
@@ -93,6 +88,10 @@ def plot_layer(env: Environment, space, layer: int, path: str | Path) -> Path:
         _outline(ax, env, (cx, cy, theta), "#1565c0", lw=1.4)
         _outline(ax, env, (cx, cy, theta), "#1565c0", lw=0.8, with_margin=False)
         ax.annotate("footprint at θ", (cx, cy), fontsize=7, color="#1565c0", ha="center", va="center")
+    return _save(fig, path)
+
+
+def _save(fig, path: str | Path) -> Path:
     fig.tight_layout()
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)

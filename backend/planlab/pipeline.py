@@ -90,26 +90,21 @@ def run_plan(
     env: Environment,
     planner_ids: Sequence[str] | None = None,
     *,
-    resolution: float | None = None,
-    theta_steps: int | None = None,
-    queries: Sequence[tuple] | None = None,
-    params: dict[str, dict] | None = None,
-    mode: CSpaceMode = "exact",
-    max_voxels: int = DEFAULT_MAX_VOXELS,
     provider: CSpaceProvider = build_cspace,
     progress: Progress | None = None,
     with_expansion: bool = False,
+    **options,
 ) -> dict:
     """Plan every query with every planner; return the result document.
 
-    ``queries`` is a list of ``(start, goal)`` pairs (None: the environment's own).
-    Raises :class:`InvalidInput` for bad input (see :func:`validate_plan`); a query
-    without a path is a result with ``found: false`` and a reason, not an error.
+    ``options`` are those of :func:`validate_plan` (``resolution``, ``theta_steps``,
+    ``queries`` as ``(start, goal)`` pairs, ``params``, ``mode``, ``max_voxels``).
+    Raises :class:`InvalidInput` for bad input; a query without a path is a result with
+    ``found: false`` and a reason, not an error.
     """
     report = progress or (lambda fraction, message: None)
-    request = validate_plan(env, planner_ids, resolution=resolution, theta_steps=theta_steps, queries=queries,
-                            params=params, mode=mode, max_voxels=max_voxels)
-    grid, ids, parsed, problems = request.grid, request.planners, request.params, request.problems
+    request = validate_plan(env, planner_ids, **options)
+    grid, ids, parsed, problems, mode = request.grid, request.planners, request.params, request.problems, request.mode
 
     report(0.0, f"building C-space {grid.shape[0]}x{grid.shape[1]}x{grid.shape[2]}")
     started = time.perf_counter()

@@ -38,9 +38,15 @@ def test_convex_pieces_cover_the_polygon_exactly(radii, clockwise):
     assert math.isclose(sum(Polygon(p).area for p in pieces), polygon.area, rel_tol=1e-9)  # no overlaps
 
 
-convex = st.lists(st.tuples(st.floats(-10, 10), st.floats(-10, 10)), min_size=3, max_size=10).map(
-    lambda pts: np.asarray(MultiPoint(pts).convex_hull.exterior.coords[:-1]) if MultiPoint(pts).convex_hull.geom_type == "Polygon" else None
-).filter(lambda a: a is not None)
+def _hull(points):
+    hull = MultiPoint(points).convex_hull
+    # proper polygons only: slivers whose hull degenerates in floating point are not polygons
+    return np.asarray(hull.exterior.coords[:-1]) if hull.geom_type == "Polygon" and hull.area > 1e-3 else None
+
+
+convex = st.lists(st.tuples(st.floats(-10, 10), st.floats(-10, 10)), min_size=3, max_size=10).map(_hull).filter(
+    lambda a: a is not None
+)
 
 
 @settings(max_examples=80, deadline=None)

@@ -84,6 +84,15 @@ def _rotated_reflected(points, c, s):
     return out
 
 
+@njit(cache=True, inline="always")
+def _sample_range(lo, hi, origin, res, n):
+    """Indices of the samples ``origin + i*res`` (0 <= i < n) in ``[lo, hi]``, widened by a relative 1e-9."""
+    eps = 1e-9 * (res + abs(lo) + abs(hi))
+    first = int(np.ceil((lo - eps - origin) / res))
+    last = int(np.floor((hi + eps - origin) / res))
+    return max(first, 0), min(last, n - 1)
+
+
 @njit(cache=True)
 def raster_convex(poly, sx0, sy0, res, nx, ny, out, bit):
     """Set ``bit`` in ``out[j, i]`` for every sample point inside the closed convex ``poly``.
@@ -99,12 +108,7 @@ def raster_convex(poly, sx0, sy0, res, nx, ny, out, bit):
         ymin = min(ymin, poly[v, 1])
         ymax = max(ymax, poly[v, 1])
     eps = 1e-9 * (res + abs(ymin) + abs(ymax))
-    j0 = int(np.ceil((ymin - eps - sy0) / res))
-    j1 = int(np.floor((ymax + eps - sy0) / res))
-    if j0 < 0:
-        j0 = 0
-    if j1 > ny - 1:
-        j1 = ny - 1
+    j0, j1 = _sample_range(ymin, ymax, sy0, res, ny)
     rows = 0
     for j in range(j0, j1 + 1):
         y = sy0 + j * res
@@ -128,13 +132,7 @@ def raster_convex(poly, sx0, sy0, res, nx, ny, out, bit):
         if xl > xr:
             continue
         rows += 1
-        xeps = 1e-9 * (res + abs(xl) + abs(xr))
-        i0 = int(np.ceil((xl - xeps - sx0) / res))
-        i1 = int(np.floor((xr + xeps - sx0) / res))
-        if i0 < 0:
-            i0 = 0
-        if i1 > nx - 1:
-            i1 = nx - 1
+        i0, i1 = _sample_range(xl, xr, sx0, res, nx)
         for i in range(i0, i1 + 1):
             out[j, i] |= bit
     return rows
