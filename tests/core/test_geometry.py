@@ -59,6 +59,15 @@ def test_minkowski_sum_matches_shapely(a, b):
     assert ours.symmetric_difference(expected).area <= 1e-9 * max(expected.area, 1)
 
 
+@settings(max_examples=80, deadline=None)
+@given(convex, convex)
+def test_minkowski_merge_equals_the_hull_of_sums(a, b):
+    merged = Polygon(kernels.minkowski_merge(np.ascontiguousarray(a[::-1] if Polygon(a).exterior.is_ccw is False else a), b
+                                             if Polygon(b).exterior.is_ccw else np.ascontiguousarray(b[::-1])))
+    expected = Polygon(kernels.minkowski_sum(a, b))
+    assert merged.symmetric_difference(expected).area <= 1e-9 * max(expected.area, 1)
+
+
 def test_disc_polygon_is_circumscribed():
     poly = Polygon(disc_polygon(2.0))
     assert poly.buffer(1e-9).covers(shapely.Point(0, 0).buffer(2.0, quad_segs=64))

@@ -75,6 +75,58 @@ def minkowski_sum(a, b):
 
 
 @njit(cache=True)
+def _lowest(poly):
+    """Index of the lowest vertex (then the leftmost)."""
+    best = 0
+    for v in range(1, poly.shape[0]):
+        if poly[v, 1] < poly[best, 1] or (poly[v, 1] == poly[best, 1] and poly[v, 0] < poly[best, 0]):
+            best = v
+    return best
+
+
+@njit(cache=True)
+def minkowski_merge(a, b):
+    """Minkowski sum of two convex CCW polygons by merging their edges by angle, O(n + m).
+
+    Same set as :func:`minkowski_sum` (the hull of all pair sums); the output may keep
+    collinear vertices, which the rasteriser does not mind.
+    """
+    n = a.shape[0]
+    m = b.shape[0]
+    if n == 1 or m == 1:
+        base = b if n == 1 else a
+        shift = a[0] if n == 1 else b[0]
+        out = base.copy()
+        for v in range(out.shape[0]):
+            out[v, 0] += shift[0]
+            out[v, 1] += shift[1]
+        return out
+    ia = _lowest(a)
+    ib = _lowest(b)
+    out = np.empty((n + m, 2))
+    i = 0
+    j = 0
+    k = 0
+    while (i < n or j < m) and k < n + m:
+        pa = (ia + i) % n
+        pb = (ib + j) % m
+        out[k, 0] = a[pa, 0] + b[pb, 0]
+        out[k, 1] = a[pa, 1] + b[pb, 1]
+        k += 1
+        na = (pa + 1) % n
+        nb = (pb + 1) % m
+        cross = (a[na, 0] - a[pa, 0]) * (b[nb, 1] - b[pb, 1]) - (a[na, 1] - a[pa, 1]) * (b[nb, 0] - b[pb, 0])
+        if j >= m or (i < n and cross > 0):
+            i += 1
+        elif i >= n or cross < 0:
+            j += 1
+        else:
+            i += 1
+            j += 1
+    return out[:k].copy()
+
+
+@njit(cache=True)
 def _rotated_reflected(points, c, s):
     """-(R(θ) p) for every point p."""
     out = np.empty_like(points)
@@ -234,7 +286,7 @@ def build_cspace_bits(obs_pts, obs_off, fp_pts, fp_off, disc, disc_rot, bounds, 
             for f in range(n_fp):
                 term = _footprint_term(fp_pts, fp_off, f, cc, ss, dd, seg)
                 for o in range(n_obs):
-                    grown = minkowski_sum(obs_pts[obs_off[o] : obs_off[o + 1]], term)
+                    grown = minkowski_merge(obs_pts[obs_off[o] : obs_off[o + 1]], term)
                     rows += raster_convex(grown, x0 + h + sx, y0 + h + sy, res, nx, ny, layer, bit)
                     if stats and kind == 0:
                         _mark_bbox(grown, x0 + h, y0 + h, res, nx, ny, mask)
