@@ -727,6 +727,87 @@ def astar_distance(bits, start, goal, nt, ny, nx, w_move, w_turn, record):
 
 
 @njit(cache=True, inline="always")
+def _ray_next(w, d, coordinate, bits, nt, nx, plane):
+    """One step of a straight ray: the next voxel along ``d`` over a free edge, or -1.
+
+    ``coordinate`` is w's index along the ray's axis (i, j or k), tracked by the caller
+    so that no division is needed.
+    """
+    if d == 0:
+        return w + 1 if not (bits[w] & EDGE_X) else -1
+    if d == 1:
+        return w - 1 if coordinate > 0 and not (bits[w - 1] & EDGE_X) else -1
+    if d == 2:
+        return w + nx if not (bits[w] & EDGE_Y) else -1
+    if d == 3:
+        return w - nx if coordinate > 0 and not (bits[w - nx] & EDGE_Y) else -1
+    if d == 4:
+        if bits[w] & EDGE_T:
+            return -1
+        return w + plane if coordinate + 1 < nt else w - coordinate * plane
+    down = w - plane if coordinate > 0 else w + (nt - 1) * plane
+    return down if not (bits[down] & EDGE_T) else -1
+
+
+@njit(cache=True)
+def link_distance(bits, goal, nt, ny, nx):
+    """Fewest straight segments from each voxel to ``goal`` over free edges (-1: unreachable).
+
+    A breadth-first search over straight runs ("minimum-link" distance): the voxels
+    at distance L+1 are those on a free straight ray from a voxel at distance L.  A
+    ray stops at a voxel already at distance <= L (whose own rays cover what lies
+    beyond) or at one that a ray of this level in the same direction has crossed, so
+    each voxel is crossed at most once per direction: O(6 n).  A path from v needs at
+    least ``links[v] - 1`` turns, whatever its first move: A*RR prunes with it.
+    """
+    n = bits.shape[0]
+    plane = ny * nx
+    links = np.full(n, UNREACHED, dtype=np.int32)
+    if bits[goal] & VOXEL:
+        return links
+    crossed = np.zeros(n, dtype=np.uint8)  # directions crossed by the rays of the level that labelled the voxel
+    frontier = np.empty(n, dtype=np.int32)
+    nxt = np.empty(n, dtype=np.int32)
+    frontier[0] = goal
+    size = 1
+    links[goal] = 0
+    level = 0
+    while size > 0:
+        count = 0
+        for q in range(size):
+            u = frontier[q]
+            ui = u % nx
+            uj = (u // nx) % ny
+            uk = u // plane
+            for d in range(6):
+                flag = np.uint8(1 << d)
+                c = ui if d < 2 else (uj if d < 4 else uk)
+                w = _ray_next(u, d, c, bits, nt, nx, plane)
+                while w >= 0:
+                    if d == 0 or d == 2:
+                        c += 1
+                    elif d == 1 or d == 3:
+                        c -= 1
+                    elif d == 4:
+                        c = c + 1 if c + 1 < nt else 0
+                    else:
+                        c = c - 1 if c > 0 else nt - 1
+                    lw = links[w]
+                    if lw == UNREACHED:
+                        links[w] = level + 1
+                        nxt[count] = w
+                        count += 1
+                    elif lw <= level or crossed[w] & flag:
+                        break
+                    crossed[w] |= flag
+                    w = _ray_next(w, d, c, bits, nt, nx, plane)
+        frontier, nxt = nxt, frontier
+        size = count
+        level += 1
+    return links
+
+
+@njit(cache=True, inline="always")
 def turns_lower_bound(i, j, k, din, gi, gj, gk):
     """Fewest turns still needed from voxel (i, j, k) entered along ``din`` (consistent).
 
@@ -742,7 +823,7 @@ def turns_lower_bound(i, j, k, din, gi, gj, gk):
 
 
 @njit(cache=True)
-def astar_turns(bits, start, goal, nt, ny, nx, record, bound):
+def astar_turns(bits, start, goal, nt, ny, nx, record, links, links_start):
     """Fewest reconfigurations, then fewest moves (A*RR), by a lexicographic bucket search.
 
     The state is (voxel, direction of the move that entered it), so the search may
@@ -758,23 +839,43 @@ def astar_turns(bits, start, goal, nt, ny, nx, record, bound):
     needed — turning out of the settled state costs the same turn its straight
     continuation would, with no more moves — so it is not queued.
 
-    ``bound`` is an upper bound on the optimal number of turns (the turns of any
-    valid path, e.g. the route graph's; -1 for none).  A state whose level plus
-    :func:`turns_lower_bound` exceeds it cannot lie on an optimal path (A*'s
-    pruning with a consistent heuristic) and is not queued.
+    ``links`` is :func:`link_distance` from the goal: the optimum is exactly
+    ``links[start] - 1`` turns, and a state (v, d) at level L needs at least
+    ``max(links[v] - 1, turns_lower_bound(v, d))`` more, so a state whose level plus
+    that bound exceeds the optimum cannot lie on an optimal path and is not queued
+    (A*'s pruning with an admissible heuristic).  What is left to search is, in
+    effect, the (turns, moves)-ordered tie-break among the fewest-turn paths.
+    ``links_start`` is the link distance from the start: a voxel v can lie on a
+    fewest-turn path only if ``links_start[v] + links[v] <= links[start] + 1`` (its two
+    halves need that many segments, less one if they join straight), so the states
+    are indexed over those voxels only.
 
-    A state's (level, moves) is packed in one int64 ``level << 32 | moves`` with a
-    settled flag in bit 62, so that each state costs one memory access.
+    A state's (level, moves) is packed in one int64 ``(level << 32 | moves) + 1``
+    with a settled flag in bit 62, so that each state costs one memory access; 0
+    means unseen, so the big arrays are zero-allocated and only the pages of the
+    states touched are ever written.
     Returns ``(voxel sequence, turns, moves, states settled, expansion order[:record])``.
     """
-    n = bits.shape[0]
+    total = bits.shape[0]
+    compact = np.full(total, -1, dtype=np.int32)
+    n = 0
+    if links[start] >= 0:
+        limit = links[start] + 1
+        for v in range(total):
+            if links[v] >= 0 and links_start[v] >= 0 and links[v] + links_start[v] <= limit:
+                compact[v] = n
+                n += 1
+    original = np.empty(max(n, 1), dtype=np.int64)
+    for v in range(total):
+        if compact[v] >= 0:
+            original[compact[v]] = v
     states = n * 6
     settled_bit = np.int64(1) << 62
     low = np.int64(0xFFFFFFFF)
     unseen = settled_bit - 1
-    key = np.full(states, unseen, dtype=np.int64)  # state index: direction * n + voxel
-    came = np.full(states, -2, dtype=np.int8)  # direction of the predecessor state; -1: the start
-    voxel_key = np.full(n, unseen, dtype=np.int64)  # (level, moves) of each voxel's first settled state
+    key = np.zeros(states, dtype=np.int64)  # state index: direction * n + voxel; 0 = unseen
+    came = np.zeros(states, dtype=np.int8)  # 2 + direction of the predecessor state; 1: the start
+    voxel_key = np.zeros(n, dtype=np.int64)  # 1 + (level, moves) of each voxel's first settled state
     order = np.empty(max(record, 1), dtype=np.int64)
     settled = 0
     if start == goal:
@@ -785,17 +886,18 @@ def astar_turns(bits, start, goal, nt, ny, nx, record, bound):
     gi = goal % nx
     gj = (goal // nx) % ny
     gk = goal // plane
-    if bound < 0:
-        bound = 1 << 30
+    if links[start] < 0:
+        return np.empty(0, dtype=np.int64), -1, -1, 0, order[:0]
+    bound = links[start] - 1
     nbs = np.empty(6, dtype=np.int64)
     seeds = np.empty(64, dtype=np.int64)
     n_seeds = 0
     neighbours(start, bits, nt, ny, nx, nbs)
     for d in range(6):
-        if nbs[d] >= 0:
-            t = d * n + nbs[d]
-            key[t] = 1
-            came[t] = -1
+        if nbs[d] >= 0 and compact[nbs[d]] >= 0:
+            t = d * n + compact[nbs[d]]
+            key[t] = 2
+            came[t] = 1
             seeds[n_seeds] = t
             n_seeds += 1
     fifo = np.empty(states, dtype=np.int32)
@@ -805,7 +907,7 @@ def astar_turns(bits, start, goal, nt, ny, nx, record, bound):
     while n_seeds > 0 and goal_state < 0 and level <= bound:
         moves_keys = np.empty(n_seeds, dtype=np.int64)
         for q in range(n_seeds):
-            moves_keys[q] = key[seeds[q]] & low
+            moves_keys[q] = (key[seeds[q]] - 1) & low
         seeds = seeds[:n_seeds][np.argsort(moves_keys, kind="mergesort")]
         level_key = np.int64(level) << 32
         n_next = 0
@@ -813,24 +915,29 @@ def astar_turns(bits, start, goal, nt, ny, nx, record, bound):
         tail = 0
         q = 0
         while q < n_seeds or head < tail:
-            if head < tail and (q >= n_seeds or (key[fifo[head]] & low) <= (key[seeds[q]] & low)):
+            if head < tail and (q >= n_seeds or ((key[fifo[head]] - 1) & low) <= ((key[seeds[q]] - 1) & low)):
                 s = np.int64(fifo[head])
                 head += 1
             else:
                 s = seeds[q]
                 q += 1
             ks = key[s]
-            if ks & settled_bit or (ks >> 32) != level:
+            if ks & settled_bit:
                 continue
             key[s] = ks | settled_bit
+            ks -= 1
+            if (ks >> 32) != level:
+                key[s] = ks + 1  # a stale entry of another level: leave the state unsettled
+                continue
             din = s // n
-            v = s - din * n
+            cv = s - din * n
+            v = original[cv]
             m0 = ks & low
-            vk = voxel_key[v]
+            vk = voxel_key[cv] - 1 if voxel_key[cv] else unseen
             if (vk >> 32) < level and (vk & low) <= m0:
                 continue  # dominated by the voxel's earlier state
             if vk == unseen:
-                voxel_key[v] = ks
+                voxel_key[cv] = ks + 1
             if settled < record:
                 order[settled] = v
             settled += 1
@@ -844,8 +951,9 @@ def astar_turns(bits, start, goal, nt, ny, nx, record, bound):
             vk_ = v // plane
             for d in range(6):
                 nb = nbs[d]
-                if nb < 0:
+                if nb < 0 or compact[nb] < 0:
                     continue
+                cn = compact[nb]
                 ni, nj, nk = vi, vj, vk_
                 if d == 0:
                     ni += 1
@@ -859,18 +967,19 @@ def astar_turns(bits, start, goal, nt, ny, nx, record, bound):
                     nk = nk + 1 if nk + 1 < nt else 0
                 else:
                     nk = nk - 1 if nk > 0 else nt - 1
-                t = d * n + nb
+                t = d * n + cn
                 kt = key[t]
                 if kt & settled_bit:
                     continue
-                vk = voxel_key[nb]
+                kt = kt - 1 if kt else unseen
+                vk = voxel_key[cn] - 1 if voxel_key[cn] else unseen
                 if (vk >> 32) < level and (vk & low) <= m:
                     continue  # dominated: the voxel was settled with no more moves at a lower level
                 if d == din:
                     candidate = level_key | m
-                    if candidate < kt and level + turns_lower_bound(ni, nj, nk, d, gi, gj, gk) <= bound:
-                        key[t] = candidate
-                        came[t] = din
+                    if candidate < kt and level + max(links[nb] - 1, turns_lower_bound(ni, nj, nk, d, gi, gj, gk)) <= bound:
+                        key[t] = candidate + 1
+                        came[t] = din + 2
                         fifo[tail] = t
                         tail += 1
                 else:
@@ -879,10 +988,10 @@ def astar_turns(bits, start, goal, nt, ny, nx, record, bound):
                     candidate = (level_key + (np.int64(1) << 32)) | m
                     if candidate >= kt:
                         continue
-                    if level + 1 + turns_lower_bound(ni, nj, nk, d, gi, gj, gk) > bound:
+                    if level + 1 + max(links[nb] - 1, turns_lower_bound(ni, nj, nk, d, gi, gj, gk)) > bound:
                         continue
-                    key[t] = candidate
-                    came[t] = din
+                    key[t] = candidate + 1
+                    came[t] = din + 2
                     if n_next == next_seeds.shape[0]:
                         grown = np.empty(2 * n_next, dtype=np.int64)
                         grown[:n_next] = next_seeds[:n_next]
@@ -894,17 +1003,17 @@ def astar_turns(bits, start, goal, nt, ny, nx, record, bound):
         level += 1
     if goal_state < 0:
         return np.empty(0, dtype=np.int64), -1, -1, settled, order[: min(settled, record)]
-    final = key[goal_state] & ~settled_bit
+    final = (key[goal_state] & ~settled_bit) - 1
     turns = int(final >> 32)
     moves = int(final & low)
     path = np.empty(moves + 1, dtype=np.int64)
     s = goal_state
     for idx in range(moves, 0, -1):
         d = s // n
-        v = s - d * n
+        v = original[s - d * n]
         path[idx] = v
         prev = _unsafe_step(v, d ^ 1, nt, ny, nx)  # the opposite direction: 0<->1, 2<->3, 4<->5
-        s = came[s] * n + prev if came[s] >= 0 else prev
+        s = (came[s] - 2) * n + compact[prev] if came[s] >= 2 else prev
     path[0] = start
     return path, turns, moves, settled, order[: min(settled, record)]
 

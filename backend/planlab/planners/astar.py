@@ -31,8 +31,6 @@ from ..core.result import PlanResult, from_voxels, not_found
 from ._common import PAPER, grid_args
 from .registry import PlannerParams, PlannerSpec, register
 
-ORDER = np.arange(6, dtype=np.int64)
-
 
 class AstarCParams(PlannerParams):
     translation_cost: float = Field(1.0, gt=0.0, le=1e6, description="Cost of one move of one cell in x or y.")
@@ -70,10 +68,11 @@ def plan_astar_rr(problem, space, params: AstarRRParams) -> PlanResult:
     if reason := _blocked(problem):
         return not_found("astar_rr", reason)
     bits, nt, ny, nx = grid_args(space)
-    # the route graph's turns bound the optimum from above (its path walks the same free edges)
-    turns, dirs, _ = kernels.route_graph(bits, problem.wavefront, problem.start_flat, nt, ny, nx, ORDER)
+    # fewest segments to the goal and from the start: exact turn count, and the voxels worth searching
+    links_goal = kernels.link_distance(bits, problem.goal_flat, nt, ny, nx)
+    links_start = kernels.link_distance(bits, problem.start_flat, nt, ny, nx)
     voxels, turns, moves, expanded, order = kernels.astar_turns(
-        bits, problem.start_flat, problem.goal_flat, nt, ny, nx, params.record_expansion, max(len(turns) - 2, 0)
+        bits, problem.start_flat, problem.goal_flat, nt, ny, nx, params.record_expansion, links_goal, links_start
     )
     elapsed = (time.perf_counter() - started) * 1000.0
     if len(voxels) == 0:
