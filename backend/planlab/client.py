@@ -175,17 +175,34 @@ class Client:
 
     # -- C-space --------------------------------------------------------------
 
+    def build_cspace(
+        self, env_id: str, *, resolution: float | None = None, theta_steps: int | None = None,
+        cspace_mode: str = "exact",
+    ) -> dict:
+        """Build (or find cached) the C-space of a stored environment in the pool: the job (kind ``cspace``).
+
+        Its result is the summary; afterwards :meth:`cspace_layer` and :meth:`cspace_summary`
+        of the same grid are served from the cache.
+        """
+        body: dict[str, Any] = {"cspace_mode": cspace_mode}
+        grid = _grid_params(resolution, theta_steps)
+        if grid:
+            body["grid"] = grid
+        return self._json("POST", f"/environments/{env_id}/cspace/jobs", json=body)
+
     def cspace_layer(
         self, env_id: str, k: int, *, resolution: float | None = None, theta_steps: int | None = None,
-        format: str = "json",
+        format: str = "json", cspace_mode: str = "exact",
     ) -> dict | bytes:
         """One θ-layer: run-length JSON (dict), or PNG bytes with ``format="png"``."""
-        params = _grid_params(resolution, theta_steps) | {"format": format}
+        params = _grid_params(resolution, theta_steps) | {"format": format, "mode": cspace_mode}
         response = self._request("GET", f"/environments/{env_id}/cspace/layers/{k}", params=params)
         return response.content if format == "png" else response.json()
 
-    def cspace_summary(self, env_id: str, *, resolution: float | None = None, theta_steps: int | None = None) -> dict:
-        return self._json("GET", f"/environments/{env_id}/cspace/summary", params=_grid_params(resolution, theta_steps))
+    def cspace_summary(self, env_id: str, *, resolution: float | None = None, theta_steps: int | None = None,
+                       cspace_mode: str = "exact") -> dict:
+        params = _grid_params(resolution, theta_steps) | {"mode": cspace_mode}
+        return self._json("GET", f"/environments/{env_id}/cspace/summary", params=params)
 
     def wavefront_layer(
         self, env_id: str, k: int, *, goal: tuple[float, float, float], resolution: float | None = None,

@@ -261,6 +261,44 @@ def test_cspace_summary_layers_and_cache(client, stored_env):
     assert png[:8] == b"\x89PNG\r\n\x1a\n"
 
 
+def test_cspace_build_job_reports_its_summary_and_fills_the_cache(client, server):
+    block = {"id": "block", "polygon": [[5, 5], [9, 5], [9, 7], [5, 7]]}
+    env = client.upload_environment(small_env(name="build", obstacles=[block]))
+    grid = {"resolution": 0.8, "theta_steps": 20}
+    job = client.build_cspace(env["id"], **grid)
+    assert job["kind"] == "cspace" and job["status"] in ("queued", "running") and job["environment_id"] == env["id"]
+    events = list(client.events(job["id"]))
+    assert events[-1]["status"] == "succeeded" and events[-1]["progress"] == 1.0
+    assert [e["progress"] for e in events] == sorted(e["progress"] for e in events)
+    summary = client.result(job["id"])
+    assert summary["cache"] == "miss" and summary["mode"] == "exact" and summary["build_ms"] > 0
+    assert summary["grid"]["shape"] == [20, 25, 25] and len(summary["free_fraction"]) == 20
+    assert (summary["environment_id"], summary["revision"]) == (env["id"], 1)
+    # The same grid is now served from the cache: no further job goes through the pool.
+    assert client.cspace_summary(env["id"], **grid) | {"cache": "-"} == summary | {"cache": "-"}
+    assert client.cspace_summary(env["id"], **grid)["cache"] == "hit"
+    layer = client.cspace_layer(env["id"], 5, **grid)
+    blocked = sum(length for row in layer["rows"] for _, length in row)
+    assert 1 - blocked / (25 * 25) == pytest.approx(summary["free_fraction"][5])
+    assert [j["id"] for j in client.jobs(environment_id=env["id"])] == [job["id"]]
+    again = client.wait(client.build_cspace(env["id"], **grid)["id"])
+    assert again["status"] == "succeeded" and client.result(again["id"])["cache"] == "hit"
+    paper = client.wait(client.build_cspace(env["id"], cspace_mode="paper", **grid)["id"])
+    assert (client.result(paper["id"])["mode"], client.result(paper["id"])["cache"]) == ("paper", "miss")
+    assert client.cspace_summary(env["id"], cspace_mode="paper", **grid)["cache"] == "hit"
+
+
+def test_cspace_build_job_answers_202_and_refuses_bad_requests(server, stored_env):
+    url = f"{server.url}/environments/{stored_env['id']}/cspace/jobs"
+    response = httpx.post(url)  # no body: the environment's default grid
+    assert response.status_code == 202 and response.headers["Location"] == f"/jobs/{response.json()['id']}"
+    _error(httpx.post(f"{server.url}/environments/nope/cspace/jobs", json={}), 404)
+    too_big = _error(httpx.post(url, json={"grid": {"resolution": 0.001, "theta_steps": 72}}), 413)
+    assert too_big["field"] == "grid"
+    assert _error(httpx.post(url, json={"cspace_mode": "fast"}), 422)["field"] == "cspace_mode"
+    assert _error(httpx.post(url, json={"resolution": 0.5}), 422)["field"] == "resolution"
+
+
 def test_wavefront_layer_counts_moves_from_the_goal(client, stored_env):
     layer = client.wavefront_layer(stored_env["id"], 9, goal=(18, 18, 90), resolution=0.5, theta_steps=36)
     k, j, i = layer["goal_voxel"]

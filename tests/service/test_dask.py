@@ -59,6 +59,6 @@ def test_dask_fans_out_a_benchmark(service):
 def test_dask_reports_invalid_input_from_the_worker(service):
     # Valid at submission, refused on the worker: a stored copy edited behind the service's back.
     job = service.store.create_job("plan", {"environment": {"bounds": [0, 0, 1]}, "planners": ["rg"]})
-    service._enqueue(job["id"], "plan", service._tasks("plan", service.store.job_request(job["id"])))
+    service._enqueue(job, service._tasks("plan", service.store.job_request(job["id"])))
     final = service.wait(job["id"], timeout=60)
     assert final["status"] == "failed" and final["error"]["code"] == "invalid_input"

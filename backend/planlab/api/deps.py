@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from fastapi import Request
+from fastapi import Request, Response
 
 from ..service import Service
 from .schemas import ErrorBody
@@ -10,6 +10,12 @@ from .schemas import ErrorBody
 
 def service_of(request: Request) -> Service:
     return request.app.state.service
+
+
+def accepted(job: dict, response: Response) -> dict:
+    """A submitted job, with ``Location`` pointing at it (the route answers 202)."""
+    response.headers["Location"] = f"/jobs/{job['id']}"
+    return job
 
 
 def errors(*statuses: int) -> dict:
@@ -21,3 +27,5 @@ def errors(*statuses: int) -> dict:
 COMMON = errors(422, 500)
 #: Routes that write may also answer these.
 WRITES = errors(401, 413)
+#: Routes that submit a job may also answer these.
+SUBMIT_ERRORS = WRITES | errors(404, 429, 503)

@@ -1,4 +1,4 @@
-"""C-space layers (run-length JSON or PNG), summary, and wavefront layers of stored environments."""
+"""C-space builds (as jobs), layers (run-length JSON or PNG), summary, and wavefront layers of stored environments."""
 
 from __future__ import annotations
 
@@ -7,13 +7,12 @@ import math
 from typing import Literal
 
 import numpy as np
-from fastapi import APIRouter, Depends, Path, Query
-from fastapi.responses import Response
+from fastapi import APIRouter, Depends, Path, Query, Response
 
 from ..service import Service
 from ..service.errors import ServiceError
-from .deps import COMMON, errors, service_of
-from .schemas import CSpaceLayer, CSpaceSummary, WavefrontLayer
+from .deps import COMMON, SUBMIT_ERRORS, accepted, errors, service_of
+from .schemas import CSpaceBuildRequest, CSpaceLayer, CSpaceSummary, GridRequest, Job, WavefrontLayer
 
 router = APIRouter(prefix="/environments/{env_id}", tags=["cspace"], responses=COMMON | errors(404, 413, 429, 503))
 
@@ -49,6 +48,20 @@ def layer_png(occupancy: np.ndarray) -> bytes:
 def _check_layer(k: int, nt: int) -> None:
     if k >= nt:
         raise ServiceError(f"layer {k} does not exist: the grid has {nt} θ-layers (0..{nt - 1})", "k", "invalid_input")
+
+
+@router.post("/cspace/jobs", status_code=202, response_model=Job, responses=SUBMIT_ERRORS)
+def build_cspace(env_id: str, response: Response, body: CSpaceBuildRequest | None = None,
+                 service: Service = Depends(service_of)):
+    """Build (or find cached) the C-space of this environment on a grid, as a job of kind ``cspace``.
+
+    Its result (``GET /jobs/{id}/result``) is the document of ``GET .../cspace/summary``;
+    once it succeeded, the summary and the layers of the same grid are cache hits.
+    """
+    body = body or CSpaceBuildRequest()
+    grid = body.grid or GridRequest()
+    job = service.submit_cspace(env_id, grid.resolution, grid.theta_steps, body.cspace_mode)
+    return accepted(job, response)
 
 
 @router.get("/cspace/summary", response_model=CSpaceSummary)

@@ -11,18 +11,12 @@ from fastapi.responses import StreamingResponse
 
 from ..service import Service
 from ..service.store import TERMINAL
-from .deps import COMMON, WRITES, errors, service_of
+from .deps import COMMON, SUBMIT_ERRORS, WRITES, accepted, errors, service_of
 from .schemas import BenchmarkRequest, Job, JobPage, JobStatus, PlanRequest
 
 router = APIRouter(tags=["jobs"], responses=COMMON)
-SUBMIT_ERRORS = WRITES | errors(404, 429, 503)
 EVENT_POLL_S = 0.2
 HEARTBEAT_S = 10.0
-
-
-def _accepted(job: dict, response: Response) -> dict:
-    response.headers["Location"] = f"/jobs/{job['id']}"
-    return job
 
 
 @router.post("/jobs", status_code=202, response_model=Job, responses=SUBMIT_ERRORS)
@@ -34,14 +28,14 @@ def submit_job(body: PlanRequest, response: Response, service: Service = Depends
         queries=[q.model_dump() for q in body.queries] if body.queries else None,
         params=body.params, mode=body.cspace_mode,
     )
-    return _accepted(job, response)
+    return accepted(job, response)
 
 
 @router.post("/benchmarks", status_code=202, response_model=Job, responses=SUBMIT_ERRORS, tags=["benchmarks"])
 def submit_benchmark(body: BenchmarkRequest, response: Response, service: Service = Depends(service_of)):
     job = service.submit_benchmark(environment_ids=body.environment_ids, queries=body.queries, seed=body.seed,
                                    resolutions=body.resolutions, theta_steps=body.theta_steps)
-    return _accepted(job, response)
+    return accepted(job, response)
 
 
 @router.get("/jobs", response_model=JobPage)

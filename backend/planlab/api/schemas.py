@@ -95,6 +95,11 @@ class PlanRequest(_Strict):
     cspace_mode: Literal["exact", "paper"] = "exact"
 
 
+class CSpaceBuildRequest(_Strict):
+    grid: GridRequest | None = None
+    cspace_mode: Literal["exact", "paper"] = "exact"
+
+
 class BenchmarkRequest(_Strict):
     environment_ids: list[str] | None = Field(default=None, max_length=100, description="default: every stored one")
     queries: int = Field(default=10, ge=1, le=1000)

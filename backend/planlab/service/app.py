@@ -10,7 +10,8 @@ start-up, jobs a crash left ``queued`` or ``running`` are submitted again.
 C-space layers and wavefronts are computed by the executor as jobs of kind
 ``cspace`` that the request waits for; their results land in the C-space cache (and
 an in-memory LRU for wavefronts), so the next request for the same grid is served
-without the pool.
+without the pool.  ``submit_cspace`` starts the same build as a job nobody waits for
+(``POST /environments/{id}/cspace/jobs``), whose result is the summary.
 """
 
 from __future__ import annotations
@@ -49,8 +50,9 @@ PROGRESS_WRITE_INTERVAL_S = 0.2
 class _Active:
     """What the service remembers of a job between its submission and its end."""
 
-    kind: str
+    job: dict
     tasks: int
+    sync: bool = False  # a request of the API waits for it (C-space layers, wavefronts) and takes its output
     submitted: float = field(default_factory=time.monotonic)
     started: float | None = None
     outputs: dict[int, dict] = field(default_factory=dict)
@@ -97,7 +99,7 @@ class Service:
                 continue
             self.store.requeue(job["id"])
             request = self.store.job_request(job["id"])
-            self._enqueue(job["id"], job["kind"], self._tasks(job["kind"], request))
+            self._enqueue(self.store.get_job(job["id"]), self._tasks(job["kind"], request))
             count += 1
         if count:
             log.info("resubmitted %d unfinished jobs", count)
@@ -232,10 +234,11 @@ class Service:
         if queued >= self.settings.max_queued_jobs:
             raise TooBusy(f"{queued} jobs are queued, the limit is {self.settings.max_queued_jobs}; retry later", None)
 
-    def _submit(self, kind: str, request: dict, environment_id: str | None, revision: int | None) -> dict:
+    def _submit(self, kind: str, request: dict, environment_id: str | None, revision: int | None,
+                sync: bool = False) -> dict:
         self._check_capacity()
         job = self.store.create_job(kind, request, environment_id, revision)  # committed before anyone answers 202
-        self._enqueue(job["id"], kind, self._tasks(kind, request))
+        self._enqueue(job, self._tasks(kind, request), sync)
         return job
 
     def _tasks(self, kind: str, request: dict) -> list[Task]:
@@ -247,10 +250,10 @@ class Service:
             return [(request["task"], request | {"cache_dir": cache_dir})]
         return [("plan", request | {"cache_dir": cache_dir})]
 
-    def _enqueue(self, job_id: str, kind: str, tasks: list[Task]) -> None:
+    def _enqueue(self, job: dict, tasks: list[Task], sync: bool = False) -> None:
         with self._lock:
-            self._active[job_id] = _Active(kind=kind, tasks=len(tasks))
-        self.executor.submit(job_id, tasks)
+            self._active[job["id"]] = _Active(job=job, tasks=len(tasks), sync=sync)
+        self.executor.submit(job["id"], tasks)
 
     def get_job(self, job_id: str) -> dict:
         return self.store.get_job(job_id)
@@ -294,6 +297,16 @@ class Service:
             raise refine(error) from None
         return stored, env, grid
 
+    def submit_cspace(self, env_id: str, resolution=None, theta_steps=None, mode: str = "exact") -> dict:
+        """A job that builds (or finds cached) the C-space of a stored environment in the pool.
+
+        Its result is the summary document of :meth:`cspace`; once it succeeded, the
+        layers and the summary of the same grid are served from the cache.
+        """
+        stored, env, grid = self._environment_and_grid(env_id, resolution, theta_steps)
+        request = self._cspace_request(stored, env, "cspace", resolution, theta_steps, mode)
+        return self._submit("cspace", request, env_id, stored["revision"])
+
     def cspace(self, env_id: str, resolution=None, theta_steps=None, mode: str = "exact") -> tuple[CSpace, dict]:
         """The C-space of a stored environment (from the cache, else built by the pool) and its summary."""
         stored, env, grid = self._environment_and_grid(env_id, resolution, theta_steps)
@@ -330,11 +343,13 @@ class Service:
         return values, grid
 
     def _cspace_request(self, stored: dict, env: Environment, task: str, resolution, theta_steps, mode) -> dict:
+        if mode not in ("exact", "paper"):
+            raise ServiceError(f"must be 'exact' or 'paper', got {mode!r}", "cspace_mode", "invalid_input")
         return {"task": task, "environment": env.to_json(), "resolution": resolution, "theta_steps": theta_steps,
                 "mode": mode, "max_voxels": self.settings.max_voxels}
 
     def _run_sync(self, request: dict, env_id: str, revision: int) -> dict:
-        job = self._submit("cspace", request, env_id, revision)
+        job = self._submit("cspace", request, env_id, revision, sync=True)
         final = self.wait(job["id"], self.settings.sync_wait_s)
         with self._lock:
             output = self._sync_outputs.pop(job["id"], None)
@@ -388,25 +403,30 @@ class Service:
             return
         timings = {"queued": round(((active.started or time.monotonic()) - active.submitted) * 1000.0, 3),
                    "run": round((time.monotonic() - (active.started or active.submitted)) * 1000.0, 3)}
-        timings.update(document.get("timings_ms", {}) if active.kind == "plan" else {})
+        timings.update(document.get("timings_ms", {}) if active.job["kind"] == "plan" else {})
         self.store.finish(job_id, document, timings, message)
         self._forget(job_id)
 
     def _document(self, job_id: str, active: _Active) -> tuple[dict, str]:
         outputs = [active.outputs[i] for i in range(active.tasks)]
-        if active.kind == "plan":
+        kind = active.job["kind"]
+        if kind == "plan":
             found = sum(1 for r in outputs[0]["results"] if r["found"])
             return outputs[0], f"done: {found} of {len(outputs[0]['results'])} found a path"
-        if active.kind == "benchmark":
+        if kind == "benchmark":
             from .. import bench
 
             return bench.summarise(outputs), f"done: {len(outputs)} tasks"
         output = outputs[0]
-        with self._lock:
-            self._sync_outputs[job_id] = output
-        if "blob" in output:
-            self.cache.put_blob(output["summary"]["key"], output["blob"])
-            return output["summary"], "C-space ready"
+        if active.sync:
+            with self._lock:
+                self._sync_outputs[job_id] = output
+        if "summary" in output:
+            if "blob" in output:  # a worker with a cache of its own (Dask): keep a copy in ours
+                self.cache.put_blob(output["summary"]["key"], output["blob"])
+            job = active.job
+            summary = output["summary"] | {"environment_id": job["environment_id"], "revision": job["environment_revision"]}
+            return summary, f"C-space ready (cache {output['summary']['cache']})"
         return {"shape": output["shape"], "goal_voxel": output["goal_voxel"], "cache": output["cache"]}, "wavefront ready"
 
     def failed(self, job_id: str, code: str, message: str, field: str | None = None) -> None:

@@ -19,6 +19,7 @@ import threading
 import zlib
 from collections import OrderedDict
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 
@@ -101,11 +102,15 @@ class CSpaceCache:
         self._remember(space)
         self.put_blob(space.key, pack(space))
 
-    def get_or_build(self, env: Environment, grid: Grid, mode: CSpaceMode = "exact") -> tuple[CSpace, str]:
+    def get_or_build(self, env: Environment, grid: Grid, mode: CSpaceMode = "exact",
+                     on_build: Callable[[], None] | None = None) -> tuple[CSpace, str]:
+        """The cached C-space, else a fresh build (``on_build`` is called before building)."""
         key = cspace_module.content_key(env, grid, mode)
         space = self.get(key, grid)
         if space is not None:
             return space, "hit"
+        if on_build is not None:
+            on_build()
         space = cspace_module.build(env, grid, mode)
         self.put(space)
         return space, "miss"

@@ -37,11 +37,16 @@ def worker_cache(directory: str | None) -> CSpaceCache:
         return _caches[directory]
 
 
-def _space(payload: dict):
+def _space(payload: dict, progress: Progress):
     env = parse_environment(payload["environment"])
     grid = make_grid(env, payload.get("resolution"), payload.get("theta_steps"),
                      max_voxels=payload.get("max_voxels", 50_000_000))
-    space, status = worker_cache(payload.get("cache_dir")).get_or_build(env, grid, payload.get("mode", "exact"))
+    progress(0.0, "looking up the C-space cache")
+    nt, ny, nx = grid.shape
+    space, status = worker_cache(payload.get("cache_dir")).get_or_build(
+        env, grid, payload.get("mode", "exact"),
+        on_build=lambda: progress(0.1, f"building the C-space: {nt}x{ny}x{nx} = {grid.voxels:,} voxels"),
+    )
     return env, space, status
 
 
@@ -77,16 +82,19 @@ def plan(payload: dict, progress: Progress) -> dict:
 
 
 def cspace(payload: dict, progress: Progress) -> dict:
-    """Build (or load) a C-space; returns its summary and its packed file bytes for the API's cache."""
-    progress(0.0, "building C-space")
-    env, space, status = _space(payload)
-    return {"summary": summary(space, status), "blob": pack(space)}
+    """Build (or load) a C-space; returns its summary and, when this worker's cache is
+    not the API's (``cache_dir`` None: Dask), its packed file bytes for the API's cache."""
+    env, space, status = _space(payload, progress)
+    progress(0.9, f"C-space {'built' if status == 'miss' else 'found in the cache'}; summarising")
+    output = {"summary": summary(space, status)}
+    if payload.get("cache_dir") is None:
+        output["blob"] = pack(space)
+    return output
 
 
 def wavefront(payload: dict, progress: Progress) -> dict:
     """The wavefront of ``goal`` over the whole C-space, zlib-compressed int32 ``[theta, y, x]``."""
-    progress(0.0, "building C-space")
-    env, space, status = _space(payload)
+    env, space, status = _space(payload, progress)
     progress(0.5, "wavefront")
     problem = make_problem(env, space, None, payload["goal"])
     values = np.ascontiguousarray(problem.wavefront.reshape(space.grid.shape), dtype=np.int32)
