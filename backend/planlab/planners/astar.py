@@ -13,10 +13,18 @@ so the cost found is optimal; ties in f go to the larger g.
 changes of direction".  Reading chosen: the cost is lexicographic — first the number
 of reconfigurations, then the number of moves as a tie-break — over states
 (voxel, direction of the incoming move), so the search may move the box away from
-the goal when that saves turns.  The first move is free.  The heuristic (one turn
-per axis still to correct, less one if the current move already runs toward the
-goal on such an axis) is consistent, so A*RR returns the fewest reconfigurations of
-any path on the grid — never more than any of the other six heuristics.
+the goal when that saves turns.  The first move is free.  It runs in two phases:
+
+1. ``link_distance`` from the goal and from the start: the fewest straight segments
+   to each voxel (a breadth-first search over straight rays).  The optimum is exactly
+   ``links_goal[start] - 1`` turns, and only voxels with
+   ``links_start + links_goal <= links_goal[start] + 1`` can lie on a fewest-turn path.
+2. ``astar_turns``: Dijkstra's order on (turns, moves) over those voxels' states, with
+   A*'s pruning by the admissible bound ``max(links_goal - 1, axes still to correct)``
+   and dominance between a voxel's states.
+
+So A*RR returns the fewest reconfigurations of any path on the grid — never more
+than any of the other six heuristics — and, among those, the fewest moves.
 """
 
 from __future__ import annotations
