@@ -56,3 +56,35 @@ def test_theta_wraps_and_unreachable_is_minus_one():
     layers = dist.reshape(nt, ny, nx)[:, 0, 0]
     assert list(layers) == [0, 1, 2, 3, 4, 3, 2, 1]  # layer 7 is one step from layer 0
     assert np.all(dist.reshape(nt, ny, nx)[:, 0, 1] == -1)
+
+
+def python_link_distance(bits, goal, nt, ny, nx):
+    """Plain BFS over straight runs: distance L+1 = reachable along one free ray from distance L."""
+    links = np.full(bits.size, -1, dtype=np.int64)
+    if bits[goal] & kernels.VOXEL:
+        return links
+    links[goal] = 0
+    frontier, level = [goal], 0
+    while frontier:
+        nxt = []
+        for u in frontier:
+            for d in range(6):
+                w = kernels.step(u, bits, d, nt, ny, nx)
+                steps = 0
+                while w >= 0 and steps <= bits.size:
+                    if links[w] < 0:
+                        links[w] = level + 1
+                        nxt.append(w)
+                    w = kernels.step(w, bits, d, nt, ny, nx)
+                    steps += 1
+        frontier, level = nxt, level + 1
+    return links
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(1, 5), st.integers(1, 7), st.integers(1, 7), st.floats(0, 0.5), st.integers(0, 2**32 - 1))
+def test_link_distance_equals_a_plain_search_over_straight_runs(nt, ny, nx, density, seed):
+    rng = np.random.default_rng(seed)
+    bits = random_bits(rng, nt, ny, nx, density)
+    goal = int(rng.integers(bits.size))
+    assert np.array_equal(kernels.link_distance(bits, goal, nt, ny, nx), python_link_distance(bits, goal, nt, ny, nx))
