@@ -32,10 +32,14 @@ class SceneView:
         self.camera = client.camera
         self.line_scale = 1.0
         self.label_scale = 1.0
-        self.shown: dict = {"obstacles": 0, "layer": None, "layer_runs": 0, "stack_layers": 0, "paths": {},
-                            "draft_vertices": 0, "selected": None, "wavefront": False}
+        self.shown: dict = {"obstacles": 0, "layer": None, "layer_runs": 0, "stack_layers": 0, "stack_voxels": 0,
+                            "stack_visible": False, "paths": {}, "draft_vertices": 0, "selected": None, "wavefront": False}
         self._bounds = (0.0, 0.0, 1.0, 1.0)
         self._handles: dict[str, object] = {}
+
+    def node(self, name: str):
+        """The handle of a scene node this view drew last under ``name`` (None if never drawn)."""
+        return self._handles.get(name)
 
     # -- map -----------------------------------------------------------------------
 
@@ -65,8 +69,8 @@ class SceneView:
         cell = 10 ** np.floor(np.log10(max(width, height) / 10))
         self.scene.add_grid("/map/ground", width=width, height=height, position=((x0 + x1) / 2, (y0 + y1) / 2, 0.0),
                             plane="xy", cell_size=float(cell), section_size=float(cell * 5))
-        self.scene.add_line_segments("/map/bounds", geo.ring_segments([[x0, y0], [x1, y0], [x1, y1], [x0, y1]], geo.Z_OUTLINE),
-                                     (40, 40, 40), thickness=2.0 * self.line_scale, thickness_units="screen")
+        self._segments("/map/bounds", [geo.ring_segments([[x0, y0], [x1, y0], [x1, y1], [x0, y1]], geo.Z_OUTLINE)],
+                       (40, 40, 40), 2.0)
         obstacles = [o for o in environment.get("obstacles", []) if len(o.get("polygon", [])) >= 3]
         meshes = []
         for obstacle in obstacles:
@@ -103,7 +107,8 @@ class SceneView:
                            colour, 2.5)
             self.scene.add_point_cloud(f"/map/{key}/point", np.array([[x, y, geo.Z_OUTLINE]]), colour,
                                        point_size=self._marker_size(), point_shape="circle", point_shading="flat")
-            self.scene.add_label(f"/map/{key}/label", key, position=(x, y, geo.Z_OUTLINE), font_screen_scale=self.label_scale)
+            self._handles[f"/map/{key}/label"] = self.scene.add_label(
+                f"/map/{key}/label", key, position=(x, y, geo.Z_OUTLINE), font_screen_scale=self.label_scale)
 
     def _marker_size(self) -> float:
         x0, y0, x1, y1 = self._bounds
@@ -114,8 +119,10 @@ class SceneView:
         if len(segments) == 0:
             segments = np.zeros((1, 2, 3))
             visible = False
-        return self.scene.add_line_segments(name, segments, colour, thickness=thickness * self.line_scale,
-                                            thickness_units="screen", visible=visible)
+        handle = self.scene.add_line_segments(name, segments, colour, thickness=thickness * self.line_scale,
+                                              thickness_units="screen", visible=visible)
+        self._handles[name] = handle
+        return handle
 
     # -- drawing in progress -------------------------------------------------------
 
@@ -142,7 +149,7 @@ class SceneView:
             self.scene.add_batched_meshes_simple("/cspace/layer", *geo.unit_square(), np.zeros((0, 4)), np.zeros((0, 3)),
                                                  visible=False)
             self._segments("/cspace/probe", [], LAYER_COLOUR, 2.0)
-            self.shown.update(layer=None, layer_runs=0)
+            self.shown.update(layer=None, layer_runs=0, layer_of=None)
             return
         runs = geo.layer_runs(layer)
         centres, scales = geo.run_quads(runs, layer["bounds"], layer["resolution"], geo.Z_LAYER)
@@ -157,9 +164,10 @@ class SceneView:
                           layer_cells=int(runs[:, 2].sum()) if len(runs) else 0)
 
     def draw_wavefront(self, wavefront: dict | None, bounds: Sequence[float] | None = None) -> None:
+        """The goal's wavefront on one layer as a colour map under the map (dark = near the goal)."""
         if wavefront is None or bounds is None:
             self.scene.add_image("/cspace/wavefront", np.zeros((2, 2, 4), dtype=np.uint8), 1.0, 1.0, visible=False)
-            self.shown["wavefront"] = False
+            self.shown.update(wavefront=False, wavefront_layer=None, wavefront_reachable=0)
             return
         ny, nx = wavefront["shape"]
         resolution = wavefront.get("resolution") or (bounds[2] - bounds[0]) / nx
@@ -167,7 +175,8 @@ class SceneView:
         self.scene.add_image("/cspace/wavefront", geo.wavefront_image(wavefront["values"]), width, height, format="png",
                              position=(bounds[0] + width / 2, bounds[1] + height / 2, geo.Z_WAVEFRONT),
                              cast_shadow=False, receive_shadow=False)
-        self.shown["wavefront"] = True
+        self.shown.update(wavefront=True, wavefront_layer=wavefront.get("layer"),
+                          wavefront_reachable=int((np.asarray(wavefront["values"]) >= 0).sum()))
 
     def draw_stack(self, layers: Sequence[dict] | None, opacity: float, poses: Sequence[Sequence[float]] = ()) -> None:
         """The C-obstacles as a voxel stack, θ as height; start and goal as points in it.
@@ -175,10 +184,11 @@ class SceneView:
         ``layers`` are evenly spaced over 360° (every n-th layer of the grid); each fills its share of the height.
         """
         if not layers:
-            self.scene.add_batched_meshes_simple("/stack/voxels", *geo.unit_square(1.0), np.zeros((0, 4)),
-                                                 np.zeros((0, 3)), visible=False)
-            self.scene.add_point_cloud("/stack/poses", np.zeros((1, 3)), (0, 0, 0), visible=False)
-            self.shown["stack_layers"] = 0
+            self._handles["/stack/voxels"] = self.scene.add_batched_meshes_simple(
+                "/stack/voxels", *geo.unit_square(1.0), np.zeros((0, 4)), np.zeros((0, 3)), visible=False)
+            self._handles["/stack/poses"] = self.scene.add_point_cloud("/stack/poses", np.zeros((1, 3)), (0, 0, 0),
+                                                                       visible=False)
+            self.shown.update(stack_layers=0, stack_voxels=0, stack_visible=False)
             return
         per_degree = self.stack_height / 360.0
         centres, scales = [], []
@@ -206,12 +216,13 @@ class SceneView:
             colours_p = np.array([START_COLOUR, GOAL_COLOUR][: len(points)], dtype=np.uint8)
             self._handles["/stack/poses"] = self.scene.add_point_cloud("/stack/poses", points, colours_p, point_size=self._marker_size() * 1.5,
                                        point_shape="circle", point_shading="flat")
-        self.shown["stack_layers"] = len(layers)
+        self.shown.update(stack_layers=len(layers), stack_voxels=len(centres_all), stack_visible=True)
 
     def set_stack_visible(self, visible: bool) -> None:
         for name in ("/stack/voxels", "/stack/poses"):
             if name in self._handles:
                 self._handles[name].visible = visible
+        self.shown["stack_visible"] = visible and self.shown["stack_layers"] > 0
 
     # -- paths ----------------------------------------------------------------------
 

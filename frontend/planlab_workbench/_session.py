@@ -81,7 +81,10 @@ class Session:
         self.api = link.client
         self.lock = threading.RLock()
         self.view = SceneView(client)
-        self._jobs = ThreadPoolExecutor(1, thread_name_prefix=f"planlab-tab{client.client_id}-jobs")
+        # Environment operations (open, create, save, ...) run one at a time, in the order of the clicks;
+        # long API jobs (plans, C-space builds, benchmarks) run beside them so that they never block editing.
+        self._ops = ThreadPoolExecutor(1, thread_name_prefix=f"planlab-tab{client.client_id}-ops")
+        self._jobs = ThreadPoolExecutor(3, thread_name_prefix=f"planlab-tab{client.client_id}-jobs")
         self._layers = ThreadPoolExecutor(1, thread_name_prefix=f"planlab-tab{client.client_id}-layers")
         self.closed = False
 
@@ -112,13 +115,14 @@ class Session:
         self._build_gui()
         client.scene.on_click()(self._on_scene_click)
         link.subscribe(self._on_api_state)
-        self._jobs.submit(self._start)
+        self._ops.submit(self._start)
 
     def close(self) -> None:
         self.closed = True
         self._playing_layers = self._playing_path = False
         self._replay_stop.set()
         self.link.unsubscribe(self._on_api_state)
+        self._ops.shutdown(wait=False, cancel_futures=True)
         self._jobs.shutdown(wait=False, cancel_futures=True)
         self._layers.shutdown(wait=False, cancel_futures=True)
 
@@ -170,22 +174,23 @@ class Session:
         with gui.add_folder("Current"):
             self.gui_name = gui.add_text("Name", "")
             rename = gui.add_button("Rename")
-            rename.on_click(lambda _: self._rename())
+            rename.on_click(lambda _: self._ops.submit(self._rename))
             duplicate = gui.add_button("Duplicate")
-            duplicate.on_click(lambda _: self._duplicate())
+            duplicate.on_click(lambda _: self._ops.submit(self._duplicate))
             download = gui.add_button("Download")
             download.on_click(lambda _: self._download())
             delete = gui.add_button("Delete environment", color="red")
-            delete.on_click(lambda _: self._delete_environment())
+            delete.on_click(lambda _: self._ops.submit(self._delete_environment))
         with gui.add_folder("New", expand_by_default=False):
             self.gui_new_name = gui.add_text("New name", "my-map")
+            self.gui_new_origin = gui.add_vector2("Origin (x, y)", (0.0, 0.0), step=1.0, hint="Lower-left corner of the bounds")
             self.gui_new_size = gui.add_vector2("Size (w, h)", (100.0, 60.0), min=(1.0, 1.0), step=1.0)
             create = gui.add_button("Create")
-            create.on_click(lambda _: self._create())
+            create.on_click(lambda _: self._ops.submit(self._create))
         upload = gui.add_upload_button("Upload .json / .geojson", mime_type=".json,.geojson,application/json")
-        upload.on_upload(lambda event: self._upload(event.target.value))
+        upload.on_upload(lambda event: self._ops.submit(self._upload, event.target.value))
         refresh = gui.add_button("Refresh gallery")
-        refresh.on_click(lambda _: self._jobs.submit(self._refresh_gallery))
+        refresh.on_click(lambda _: self._ops.submit(self._refresh_gallery_guarded))
         self.gui_gallery = gui.add_folder("Gallery")
 
     def _build_draw_tab(self, gui) -> None:
@@ -201,7 +206,7 @@ class Session:
         self.gui_edit_vertices = gui.add_checkbox("Edit vertices", False, hint="Show a handle on every vertex of the selected obstacle")
         self.gui_edit_vertices.on_update(lambda _: self._redraw_selection())
         save = gui.add_button("Save", color="green", icon=viser.Icon.DEVICE_FLOPPY)
-        save.on_click(lambda _: self._save())
+        save.on_click(lambda _: self._ops.submit(self._save))
         with gui.add_folder("Robot"):
             self.gui_width = gui.add_number("Footprint width", 12.0, min=0.0, step=0.5)
             self.gui_height = gui.add_number("Footprint height", 6.0, min=0.0, step=0.5)
@@ -322,7 +327,7 @@ class Session:
                     with_close_button=False, color="yellow")
             self._set_status()
         if up:
-            self._jobs.submit(self._recover)
+            self._ops.submit(self._recover)
 
     @_guarded
     def _recover(self) -> None:
@@ -419,21 +424,28 @@ class Session:
                     self._gallery_handles.append(gui.add_image(image, label=f"{name} · rev {item.get('revision', '?')}",
                                                                format="png"))
                     button = gui.add_button(f"Open {name}")
-                    button.on_click(lambda _, env_id=item["id"]: self._jobs.submit(self._open_guarded, env_id))
+                    button.on_click(lambda _, env_id=item["id"]: self._ops.submit(self._open_guarded, env_id))
                     self._gallery_handles.append(button)
         return items
+
+    @_guarded
+    def _refresh_gallery_guarded(self) -> None:
+        self._refresh_gallery()
 
     @_guarded
     def _open_guarded(self, env_id: str) -> None:
         self.open_environment(env_id)
 
     def open_environment(self, env_id: str) -> None:
-        stored = self.api.get_environment(env_id)
-        self._adopt(stored)
-        self._show_url(env_id)
-        self._request_layer()
+        self._adopt(self.api.get_environment(env_id))
 
     def _adopt(self, stored: dict) -> None:
+        """Open a stored environment in the tab: draft, scene, shareable URL and its current layer."""
+        self._replace_draft(stored)
+        self._show_url(stored["id"])
+        self._request_layer()
+
+    def _replace_draft(self, stored: dict) -> None:
         """Make a stored environment the tab's draft and redraw everything for it."""
         with self.lock:
             environment = stored["environment"]
@@ -489,12 +501,12 @@ class Session:
 
     @_guarded
     def _create(self) -> None:
-        width, height = self.gui_new_size.value
-        environment = new_environment(self.gui_new_name.value.strip() or "unnamed", [0.0, 0.0, float(width), float(height)])
+        (x0, y0), (width, height) = self.gui_new_origin.value, self.gui_new_size.value
+        bounds = [float(x0), float(y0), float(x0) + float(width), float(y0) + float(height)]
+        environment = new_environment(self.gui_new_name.value.strip() or "unnamed", bounds)
         stored = self.api.upload_environment(environment)
         self._adopt(stored)
-        self._show_url(stored["id"])
-        self._jobs.submit(self._refresh_gallery)
+        self._ops.submit(self._refresh_gallery_guarded)
 
     @_guarded
     def _duplicate(self) -> None:
@@ -504,8 +516,7 @@ class Session:
         environment["name"] = f"{environment.get('name', 'unnamed')}-copy"
         stored = self.api.upload_environment(environment)
         self._adopt(stored)
-        self._show_url(stored["id"])
-        self._jobs.submit(self._refresh_gallery)
+        self._ops.submit(self._refresh_gallery_guarded)
         self.notify("Duplicated", f"Now editing {environment['name']}.", seconds=4.0)
 
     @_guarded
@@ -540,8 +551,7 @@ class Session:
             path.write_bytes(uploaded.content)
             stored = self.api.upload_environment(path)
         self._adopt(stored)
-        self._show_url(stored["id"])
-        self._jobs.submit(self._refresh_gallery)
+        self._ops.submit(self._refresh_gallery_guarded)
         self.notify("Uploaded", f"{stored.get('name')} is stored as revision {stored.get('revision')}.", seconds=4.0)
 
     def _download(self) -> None:
@@ -570,7 +580,7 @@ class Session:
             self._set_status()
         self._show_url(stored["id"])
         self.notify("Saved", f"{stored.get('name')}: revision {stored['revision']}.", color="green", seconds=4.0)
-        self._jobs.submit(self._refresh_gallery)
+        self._ops.submit(self._refresh_gallery_guarded)
         self._request_layer()
 
     # ------------------------------------------------------------------ drawing
@@ -796,6 +806,7 @@ class Session:
             start = draft.environment.get("start")
             outline = geo.expanded_footprint(draft.environment.get("robot", {"kind": "point"}))
             self.view.draw_layer(layer, outline, start)
+            self.view.shown["layer_of"] = target  # (environment id, revision) of the layer on screen
             bounds = layer["bounds"] if layer else draft.environment["bounds"]
             if wavefront is not None:
                 wavefront.setdefault("resolution", grid["resolution"])
@@ -1125,6 +1136,8 @@ class Session:
             self.view.label_scale = 2.0 if present else 1.0
             self._redraw_environment()
             self._redraw_paths()
+            self._draw_animation()
+        self._request_layer()  # the footprint probe of the layer
 
 
 def _default_resolution(width: float, height: float) -> float:

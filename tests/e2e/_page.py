@@ -60,6 +60,19 @@ def wait_for_camera(session, look_at, timeout: float = 15.0) -> None:
     time.sleep(0.5)
 
 
+def url_query(page) -> str:
+    """The page's query string, read in the page: Playwright's page.url only hears of
+    history.replaceState while it is talking to the page."""
+    return page.evaluate("window.location.search")
+
+
+def wait_for_layer(session, timeout: float = 60.0) -> None:
+    """Wait until the θ-layer on screen is the one of the tab's saved revision (the C-space is built)."""
+    wait_until(lambda: session.draft is not None and session.view.shown.get("layer_of") == (session.draft.env_id, session.draft.revision),
+               timeout, message="the layer of the saved revision")
+    time.sleep(0.5)
+
+
 def click_world(page, session, x: float, y: float) -> None:
     page.mouse.click(*world_to_screen(page, session, x, y))
 
@@ -86,3 +99,40 @@ def canvas_png(page) -> Image.Image:
 def changed_fraction(a: Image.Image, b: Image.Image, threshold: int = 40) -> float:
     difference = np.asarray(ImageChops.difference(a, b)).max(axis=2)
     return float((difference > threshold).mean())
+
+
+def gui_row_inputs(page, label: str):
+    """The inputs of the GUI row labelled ``label`` (a vector input has one box per component)."""
+    label_node = page.locator("label", has_text=re.compile(f"^{re.escape(label)}$")).first
+    return label_node.locator("xpath=ancestor::div[contains(@class, 'mantine-Flex-root')][1]").locator("input")
+
+
+def set_vector(page, label: str, values) -> None:
+    boxes = gui_row_inputs(page, label)
+    for index, value in enumerate(values):
+        box = boxes.nth(index)
+        box.fill(str(value))
+        box.press("Enter")
+
+
+def choose(page, label: str, option: str) -> None:
+    """Pick ``option`` in the GUI dropdown ``label``."""
+    page.get_by_role("combobox", name=label).click()
+    page.get_by_role("option", name=option, exact=True).click()
+
+
+def drag(page, start: tuple[float, float], end: tuple[float, float], steps: int = 12) -> None:
+    """Press at ``start``, move to ``end`` in small steps (the gizmo follows pointer moves), release."""
+    page.mouse.move(*start)
+    page.mouse.down()
+    for step in range(1, steps + 1):
+        page.mouse.move(start[0] + (end[0] - start[0]) * step / steps, start[1] + (end[1] - start[1]) * step / steps)
+        page.wait_for_timeout(40)
+    page.mouse.up()
+
+
+def set_text(page, label: str, value: str) -> None:
+    """Type into a GUI text input (its label's ``for`` does not name the input, so find it by row)."""
+    box = gui_row_inputs(page, label).first
+    box.fill(value)
+    box.press("Enter")

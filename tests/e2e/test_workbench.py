@@ -12,7 +12,7 @@ import re
 
 import pytest
 
-from ._page import (canvas_png, changed_fraction, click_world, open_page, open_tab, session_of, set_slider,
+from ._page import (canvas_png, changed_fraction, click_world, open_page, open_tab, session_of, set_slider, url_query,
                     wait_for_camera, wait_until)
 
 pytestmark = pytest.mark.e2e
@@ -54,7 +54,7 @@ def test_open_environment_from_gallery(tab, room, client, screenshots):
     page.get_by_role("button", name="Open e2e-room").click()
     wait_until(lambda: session.draft is not None and session.draft.env_id == room["id"]
                and session.view.shown["obstacles"] == 2, 20, message="the room to open")
-    wait_until(lambda: f"env={room['id']}" in page.url, 10, message="the shareable URL")
+    wait_until(lambda: f"env={room['id']}" in url_query(page), 10, message="the shareable URL")
     page.get_by_text("e2e-room", exact=True).first.wait_for()
     page.screenshot(path=str(screenshots / "01-gallery.png"))
 
