@@ -822,8 +822,17 @@ def turns_lower_bound(i, j, k, din, gi, gj, gk):
     return differing - 1 if toward else differing
 
 
+@njit(cache=True, inline="always")
+def _member(slot, members, count, t):
+    """Position of state ``t`` in the sparse set, or -1 (``slot`` may hold garbage)."""
+    p = slot[t]
+    if 0 <= p < count and members[p] == t:
+        return p
+    return -1
+
+
 @njit(cache=True)
-def astar_turns(bits, start, goal, nt, ny, nx, record, links, links_start):
+def astar_turns(bits, start, goal, nt, ny, nx, record, links):
     """Fewest reconfigurations, then fewest moves (A*RR), by a lexicographic bucket search.
 
     The state is (voxel, direction of the move that entered it), so the search may
@@ -834,80 +843,70 @@ def astar_turns(bits, start, goal, nt, ny, nx, record, links, links_start):
     extensions in a FIFO, merged), which is Dijkstra's order for the cost
     (turns, moves).  The first goal state settled is therefore optimal.
 
-    Dominance prunes the six-fold state space: once voxel v is settled at level L0
-    with m0 moves, a state (v, d') at level >= L0 + 1 with >= m0 moves is never
-    needed — turning out of the settled state costs the same turn its straight
-    continuation would, with no more moves — so it is not queued.
-
     ``links`` is :func:`link_distance` from the goal: the optimum is exactly
     ``links[start] - 1`` turns, and a state (v, d) at level L needs at least
     ``max(links[v] - 1, turns_lower_bound(v, d))`` more, so a state whose level plus
     that bound exceeds the optimum cannot lie on an optimal path and is not queued
     (A*'s pruning with an admissible heuristic).  What is left to search is, in
     effect, the (turns, moves)-ordered tie-break among the fewest-turn paths.
-    ``links_start`` is the link distance from the start: a voxel v can lie on a
-    fewest-turn path only if ``links_start[v] + links[v] <= links[start] + 1`` (its two
-    halves need that many segments, less one if they join straight), so the states
-    are indexed over those voxels only.
 
-    A state's (level, moves) is packed in one int64 ``(level << 32 | moves) + 1``
-    with a settled flag in bit 62, so that each state costs one memory access; 0
-    means unseen, so the big arrays are zero-allocated and only the pages of the
-    states touched are ever written.
+    Dominance prunes further: once voxel v is settled at level L0 with m0 moves, a
+    state (v, d') at level >= L0 + 1 with >= m0 moves is never needed — turning out of
+    the settled state costs the same turn its straight continuation would, with no
+    more moves.
+
+    Only the few states touched are stored, in a sparse set over the 6 n state
+    indices (``direction * n + voxel``): its index array is allocated but never
+    initialised, so its cost is the pages actually touched.  A state's (level, moves)
+    is packed in one int64 ``level << 32 | moves``, with a settled flag in bit 62.
     Returns ``(voxel sequence, turns, moves, states settled, expansion order[:record])``.
     """
-    total = bits.shape[0]
-    compact = np.full(total, -1, dtype=np.int32)
-    n = 0
-    if links[start] >= 0:
-        limit = links[start] + 1
-        for v in range(total):
-            if links[v] >= 0 and links_start[v] >= 0 and links[v] + links_start[v] <= limit:
-                compact[v] = n
-                n += 1
-    original = np.empty(max(n, 1), dtype=np.int64)
-    for v in range(total):
-        if compact[v] >= 0:
-            original[compact[v]] = v
-    states = n * 6
-    settled_bit = np.int64(1) << 62
-    low = np.int64(0xFFFFFFFF)
-    unseen = settled_bit - 1
-    key = np.zeros(states, dtype=np.int64)  # state index: direction * n + voxel; 0 = unseen
-    came = np.zeros(states, dtype=np.int8)  # 2 + direction of the predecessor state; 1: the start
-    voxel_key = np.zeros(n, dtype=np.int64)  # 1 + (level, moves) of each voxel's first settled state
+    n = bits.shape[0]
     order = np.empty(max(record, 1), dtype=np.int64)
-    settled = 0
     if start == goal:
         path = np.empty(1, dtype=np.int64)
         path[0] = start
         return path, 0, 0, 0, order[:0]
+    if links[start] < 0:
+        return np.empty(0, dtype=np.int64), -1, -1, 0, order[:0]
+    bound = links[start] - 1
+    settled_bit = np.int64(1) << 62
+    low = np.int64(0xFFFFFFFF)
+    unseen = settled_bit - 1
+    slot = np.empty(n * 6, dtype=np.int32)
+    capacity = 4096
+    members = np.empty(capacity, dtype=np.int64)
+    key = np.empty(capacity, dtype=np.int64)
+    came = np.empty(capacity, dtype=np.int8)  # direction of the predecessor state; -1: the start
+    count = 0
+    voxel_key = np.full(n, unseen, dtype=np.int64)  # (level, moves) of each voxel's first settled state
     plane = ny * nx
     gi = goal % nx
     gj = (goal // nx) % ny
     gk = goal // plane
-    if links[start] < 0:
-        return np.empty(0, dtype=np.int64), -1, -1, 0, order[:0]
-    bound = links[start] - 1
+    settled = 0
     nbs = np.empty(6, dtype=np.int64)
-    seeds = np.empty(64, dtype=np.int64)
+    seeds = np.empty(64, dtype=np.int64)  # positions in the sparse set
     n_seeds = 0
     neighbours(start, bits, nt, ny, nx, nbs)
     for d in range(6):
-        if nbs[d] >= 0 and compact[nbs[d]] >= 0:
-            t = d * n + compact[nbs[d]]
-            key[t] = 2
-            came[t] = 1
-            seeds[n_seeds] = t
+        if nbs[d] >= 0:
+            t = d * n + nbs[d]
+            slot[t] = count
+            members[count] = t
+            key[count] = 1
+            came[count] = -1
+            seeds[n_seeds] = count
             n_seeds += 1
-    fifo = np.empty(states, dtype=np.int32)
+            count += 1
+    fifo = np.empty(1024, dtype=np.int64)
     next_seeds = np.empty(1024, dtype=np.int64)
-    goal_state = -1
+    goal_pos = -1
     level = 0
-    while n_seeds > 0 and goal_state < 0 and level <= bound:
+    while n_seeds > 0 and goal_pos < 0 and level <= bound:
         moves_keys = np.empty(n_seeds, dtype=np.int64)
         for q in range(n_seeds):
-            moves_keys[q] = (key[seeds[q]] - 1) & low
+            moves_keys[q] = key[seeds[q]] & low
         seeds = seeds[:n_seeds][np.argsort(moves_keys, kind="mergesort")]
         level_key = np.int64(level) << 32
         n_next = 0
@@ -915,34 +914,30 @@ def astar_turns(bits, start, goal, nt, ny, nx, record, links, links_start):
         tail = 0
         q = 0
         while q < n_seeds or head < tail:
-            if head < tail and (q >= n_seeds or ((key[fifo[head]] - 1) & low) <= ((key[seeds[q]] - 1) & low)):
-                s = np.int64(fifo[head])
+            if head < tail and (q >= n_seeds or (key[fifo[head]] & low) <= (key[seeds[q]] & low)):
+                p = fifo[head]
                 head += 1
             else:
-                s = seeds[q]
+                p = seeds[q]
                 q += 1
-            ks = key[s]
-            if ks & settled_bit:
+            ks = key[p]
+            if ks & settled_bit or (ks >> 32) != level:
                 continue
-            key[s] = ks | settled_bit
-            ks -= 1
-            if (ks >> 32) != level:
-                key[s] = ks + 1  # a stale entry of another level: leave the state unsettled
-                continue
+            key[p] = ks | settled_bit
+            s = members[p]
             din = s // n
-            cv = s - din * n
-            v = original[cv]
+            v = s - din * n
             m0 = ks & low
-            vk = voxel_key[cv] - 1 if voxel_key[cv] else unseen
+            vk = voxel_key[v]
             if (vk >> 32) < level and (vk & low) <= m0:
                 continue  # dominated by the voxel's earlier state
             if vk == unseen:
-                voxel_key[cv] = ks + 1
+                voxel_key[v] = ks
             if settled < record:
                 order[settled] = v
             settled += 1
             if v == goal:
-                goal_state = s
+                goal_pos = p
                 break
             m = m0 + 1
             neighbours(v, bits, nt, ny, nx, nbs)
@@ -951,9 +946,16 @@ def astar_turns(bits, start, goal, nt, ny, nx, record, links, links_start):
             vk_ = v // plane
             for d in range(6):
                 nb = nbs[d]
-                if nb < 0 or compact[nb] < 0:
+                if nb < 0:
                     continue
-                cn = compact[nb]
+                lt = level if d == din else level + 1
+                if lt + links[nb] - 1 > bound:
+                    continue
+                vk = voxel_key[nb]
+                if (vk >> 32) < level and (vk & low) <= m:
+                    continue  # dominated: the voxel was settled with no more moves at a lower level
+                if d != din and (vk >> 32) == level and (vk & low) <= m:
+                    continue  # dominated by a state settled in this level
                 ni, nj, nk = vi, vj, vk_
                 if d == 0:
                     ni += 1
@@ -967,53 +969,62 @@ def astar_turns(bits, start, goal, nt, ny, nx, record, links, links_start):
                     nk = nk + 1 if nk + 1 < nt else 0
                 else:
                     nk = nk - 1 if nk > 0 else nt - 1
-                t = d * n + cn
-                kt = key[t]
-                if kt & settled_bit:
+                if lt + turns_lower_bound(ni, nj, nk, d, gi, gj, gk) > bound:
                     continue
-                kt = kt - 1 if kt else unseen
-                vk = voxel_key[cn] - 1 if voxel_key[cn] else unseen
-                if (vk >> 32) < level and (vk & low) <= m:
-                    continue  # dominated: the voxel was settled with no more moves at a lower level
-                if d == din:
-                    candidate = level_key | m
-                    if candidate < kt and level + max(links[nb] - 1, turns_lower_bound(ni, nj, nk, d, gi, gj, gk)) <= bound:
-                        key[t] = candidate + 1
-                        came[t] = din + 2
-                        fifo[tail] = t
-                        tail += 1
+                candidate = (np.int64(lt) << 32) | m
+                t = d * n + nb
+                pt = _member(slot, members, count, t)
+                if pt >= 0:
+                    if key[pt] & settled_bit or candidate >= key[pt]:
+                        continue
                 else:
-                    if (vk >> 32) == level and (vk & low) <= m:
-                        continue  # dominated by a state settled in this level
-                    candidate = (level_key + (np.int64(1) << 32)) | m
-                    if candidate >= kt:
-                        continue
-                    if level + 1 + max(links[nb] - 1, turns_lower_bound(ni, nj, nk, d, gi, gj, gk)) > bound:
-                        continue
-                    key[t] = candidate + 1
-                    came[t] = din + 2
+                    if count == capacity:
+                        capacity *= 2
+                        grown_m = np.empty(capacity, dtype=np.int64)
+                        grown_k = np.empty(capacity, dtype=np.int64)
+                        grown_c = np.empty(capacity, dtype=np.int8)
+                        grown_m[:count] = members[:count]
+                        grown_k[:count] = key[:count]
+                        grown_c[:count] = came[:count]
+                        members, key, came = grown_m, grown_k, grown_c
+                    pt = count
+                    slot[t] = pt
+                    members[pt] = t
+                    count += 1
+                key[pt] = candidate
+                came[pt] = din
+                if d == din:
+                    if tail == fifo.shape[0]:
+                        grown = np.empty(2 * tail, dtype=np.int64)
+                        grown[:tail] = fifo[:tail]
+                        fifo = grown
+                    fifo[tail] = pt
+                    tail += 1
+                else:
                     if n_next == next_seeds.shape[0]:
                         grown = np.empty(2 * n_next, dtype=np.int64)
                         grown[:n_next] = next_seeds[:n_next]
                         next_seeds = grown
-                    next_seeds[n_next] = t
+                    next_seeds[n_next] = pt
                     n_next += 1
         seeds, next_seeds = next_seeds, seeds
         n_seeds = n_next
         level += 1
-    if goal_state < 0:
+    if goal_pos < 0:
         return np.empty(0, dtype=np.int64), -1, -1, settled, order[: min(settled, record)]
-    final = (key[goal_state] & ~settled_bit) - 1
+    final = key[goal_pos] & ~settled_bit
     turns = int(final >> 32)
     moves = int(final & low)
     path = np.empty(moves + 1, dtype=np.int64)
-    s = goal_state
+    p = goal_pos
     for idx in range(moves, 0, -1):
+        s = members[p]
         d = s // n
-        v = original[s - d * n]
+        v = s - d * n
         path[idx] = v
         prev = _unsafe_step(v, d ^ 1, nt, ny, nx)  # the opposite direction: 0<->1, 2<->3, 4<->5
-        s = (came[s] - 2) * n + compact[prev] if came[s] >= 2 else prev
+        if came[p] >= 0:
+            p = _member(slot, members, count, came[p] * n + prev)
     path[0] = start
     return path, turns, moves, settled, order[: min(settled, record)]
 

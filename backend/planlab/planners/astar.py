@@ -15,13 +15,13 @@ of reconfigurations, then the number of moves as a tie-break — over states
 (voxel, direction of the incoming move), so the search may move the box away from
 the goal when that saves turns.  The first move is free.  It runs in two phases:
 
-1. ``link_distance`` from the goal and from the start: the fewest straight segments
-   to each voxel (a breadth-first search over straight rays).  The optimum is exactly
-   ``links_goal[start] - 1`` turns, and only voxels with
-   ``links_start + links_goal <= links_goal[start] + 1`` can lie on a fewest-turn path.
-2. ``astar_turns``: Dijkstra's order on (turns, moves) over those voxels' states, with
-   A*'s pruning by the admissible bound ``max(links_goal - 1, axes still to correct)``
-   and dominance between a voxel's states.
+1. ``link_distance`` from the goal: the fewest straight segments from each voxel to
+   the goal (a breadth-first search over straight rays).  The optimum is exactly
+   ``links[start] - 1`` turns.
+2. ``astar_turns``: Dijkstra's order on (turns, moves) over (voxel, direction) states,
+   with A*'s pruning by the admissible bound ``max(links - 1, axes still to correct)``
+   against that optimum and dominance between a voxel's states; only the states
+   touched are stored.
 
 So A*RR returns the fewest reconfigurations of any path on the grid — never more
 than any of the other six heuristics — and, among those, the fewest moves.
@@ -76,11 +76,10 @@ def plan_astar_rr(problem, space, params: AstarRRParams) -> PlanResult:
     if reason := _blocked(problem):
         return not_found("astar_rr", reason)
     bits, nt, ny, nx = grid_args(space)
-    # fewest segments to the goal and from the start: exact turn count, and the voxels worth searching
-    links_goal = kernels.link_distance(bits, problem.goal_flat, nt, ny, nx)
-    links_start = kernels.link_distance(bits, problem.start_flat, nt, ny, nx)
+    # fewest straight segments to the goal: the exact turn count, and the bound that prunes the search
+    links = kernels.link_distance(bits, problem.goal_flat, nt, ny, nx)
     voxels, turns, moves, expanded, order = kernels.astar_turns(
-        bits, problem.start_flat, problem.goal_flat, nt, ny, nx, params.record_expansion, links_goal, links_start
+        bits, problem.start_flat, problem.goal_flat, nt, ny, nx, params.record_expansion, links
     )
     elapsed = (time.perf_counter() - started) * 1000.0
     if len(voxels) == 0:
