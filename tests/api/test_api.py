@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import json
+import os
 
 import httpx
 import pytest
 
 from planlab.client import ApiError
 from planlab.planners import PLANNERS
+from planlab.service.executors.local import WORKER_NICENESS
 
 from apitools import SMALL_ENV, SMALL_GRID, slow_job, small_env
 
@@ -17,6 +19,12 @@ def test_health_and_readiness(client):
     assert client.healthz()["status"] == "ok"
     ready = client.readyz()
     assert ready["database"] == "ok" and ready["executor"]["workers"] == 2
+
+
+def test_workers_run_below_the_api_priority(server):
+    api = os.getpriority(os.PRIO_PROCESS, server.process.pid)
+    pids = server.worker_pids()
+    assert pids and all(os.getpriority(os.PRIO_PROCESS, pid) == min(api + WORKER_NICENESS, 19) for pid in pids)
 
 
 def test_planners_lists_every_registered_planner_with_its_schema(client):

@@ -79,7 +79,7 @@ def test_job_transitions_never_overwrite_an_end(store):
     other = store.create_job("plan", {"planners": ["rg"]})
     assert store.finish(other["id"], {"results": [1]}, {"run": 1.0})
     assert store.result(other["id"]) == {"results": [1]}
-    assert store.count_jobs(("queued", "running")) == 0
+    assert store.unfinished_jobs() == []
 
 
 def test_requeue_counts_attempts(store):

@@ -2,13 +2,29 @@
 
 from __future__ import annotations
 
+from functools import partial
+from typing import Any, Callable
+
+import anyio
 from fastapi import Request, Response
 
 from ..service import Service
 from .schemas import ErrorBody
 
 
-def service_of(request: Request) -> Service:
+#: Submissions are CPU-bound Python (validation, SQLAlchemy) and the SQLite store takes one writer
+#: at a time: run a few at once, not one per waiting client, or a burst of them keeps the GIL from
+#: the event loop that answers ``GET /jobs/{id}``.
+_SUBMISSIONS = anyio.CapacityLimiter(2)
+
+
+async def submitting(function: Callable[..., Any], *args, **kwargs) -> Any:
+    """``function(*args, **kwargs)`` in a thread, at most two submissions at a time."""
+    return await anyio.to_thread.run_sync(partial(function, *args, **kwargs), limiter=_SUBMISSIONS)
+
+
+async def service_of(request: Request) -> Service:
+    # async: FastAPI would run a plain function in the thread pool, one hop per request
     return request.app.state.service
 
 

@@ -11,7 +11,7 @@ from fastapi import APIRouter, Depends, Path, Query, Response
 
 from ..service import Service
 from ..service.errors import ServiceError
-from .deps import COMMON, SUBMIT_ERRORS, accepted, errors, service_of
+from .deps import COMMON, SUBMIT_ERRORS, accepted, errors, service_of, submitting
 from .schemas import CSpaceBuildRequest, CSpaceLayer, CSpaceSummary, GridRequest, Job, WavefrontLayer
 
 router = APIRouter(prefix="/environments/{env_id}", tags=["cspace"], responses=COMMON | errors(404, 413, 429, 503))
@@ -51,8 +51,8 @@ def _check_layer(k: int, nt: int) -> None:
 
 
 @router.post("/cspace/jobs", status_code=202, response_model=Job, responses=SUBMIT_ERRORS)
-def build_cspace(env_id: str, response: Response, body: CSpaceBuildRequest | None = None,
-                 service: Service = Depends(service_of)):
+async def build_cspace(env_id: str, response: Response, body: CSpaceBuildRequest | None = None,
+                       service: Service = Depends(service_of)):
     """Build (or find cached) the C-space of this environment on a grid, as a job of kind ``cspace``.
 
     Its result (``GET /jobs/{id}/result``) is the document of ``GET .../cspace/summary``;
@@ -60,7 +60,7 @@ def build_cspace(env_id: str, response: Response, body: CSpaceBuildRequest | Non
     """
     body = body or CSpaceBuildRequest()
     grid = body.grid or GridRequest()
-    job = service.submit_cspace(env_id, grid.resolution, grid.theta_steps, body.cspace_mode)
+    job = await submitting(service.submit_cspace, env_id, grid.resolution, grid.theta_steps, body.cspace_mode)
     return accepted(job, response)
 
 

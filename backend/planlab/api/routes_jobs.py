@@ -7,11 +7,11 @@ import json
 
 from fastapi import APIRouter, Depends, Query, Request, Response
 from fastapi.concurrency import run_in_threadpool
-from fastapi.responses import StreamingResponse
+from fastapi.responses import JSONResponse, StreamingResponse
 
 from ..service import Service
 from ..service.store import TERMINAL
-from .deps import COMMON, SUBMIT_ERRORS, WRITES, accepted, errors, service_of
+from .deps import COMMON, SUBMIT_ERRORS, WRITES, accepted, errors, service_of, submitting
 from .schemas import BenchmarkRequest, Job, JobPage, JobStatus, PlanRequest
 
 router = APIRouter(tags=["jobs"], responses=COMMON)
@@ -20,10 +20,10 @@ HEARTBEAT_S = 10.0
 
 
 @router.post("/jobs", status_code=202, response_model=Job, responses=SUBMIT_ERRORS)
-def submit_job(body: PlanRequest, response: Response, service: Service = Depends(service_of)):
+async def submit_job(body: PlanRequest, response: Response, service: Service = Depends(service_of)):
     grid = body.grid.model_dump() if body.grid else {}
-    job = service.submit_plan(
-        planners=body.planners, environment_id=body.environment_id, environment=body.environment,
+    job = await submitting(
+        service.submit_plan, planners=body.planners, environment_id=body.environment_id, environment=body.environment,
         resolution=grid.get("resolution"), theta_steps=grid.get("theta_steps"),
         queries=[q.model_dump() for q in body.queries] if body.queries else None,
         params=body.params, mode=body.cspace_mode,
@@ -32,9 +32,9 @@ def submit_job(body: PlanRequest, response: Response, service: Service = Depends
 
 
 @router.post("/benchmarks", status_code=202, response_model=Job, responses=SUBMIT_ERRORS, tags=["benchmarks"])
-def submit_benchmark(body: BenchmarkRequest, response: Response, service: Service = Depends(service_of)):
-    job = service.submit_benchmark(environment_ids=body.environment_ids, queries=body.queries, seed=body.seed,
-                                   resolutions=body.resolutions, theta_steps=body.theta_steps)
+async def submit_benchmark(body: BenchmarkRequest, response: Response, service: Service = Depends(service_of)):
+    job = await submitting(service.submit_benchmark, environment_ids=body.environment_ids, queries=body.queries,
+                           seed=body.seed, resolutions=body.resolutions, theta_steps=body.theta_steps)
     return accepted(job, response)
 
 
@@ -46,8 +46,13 @@ def list_jobs(status: JobStatus | None = None, environment_id: str | None = None
 
 
 @router.get("/jobs/{job_id}", response_model=Job, responses=errors(404))
-def get_job(job_id: str, service: Service = Depends(service_of)):
-    return service.get_job(job_id)
+async def get_job(job_id: str, service: Service = Depends(service_of)):
+    # The hot path of every polling client: an active or recently ended job is served from
+    # the service's memory on the event loop, already in the shape of Job (no validation pass).
+    job = service.job_snapshot(job_id)
+    if job is None:
+        job = await run_in_threadpool(service.get_job, job_id)
+    return JSONResponse(job)
 
 
 @router.get("/jobs/{job_id}/result", responses=errors(404, 409),
@@ -65,7 +70,10 @@ def cancel_job(job_id: str, service: Service = Depends(service_of)):
     200: {"description": "server-sent events, one job object per change, until the job ends",
           "content": {"text/event-stream": {"schema": {"type": "string"}}}}})
 async def job_events(job_id: str, request: Request, service: Service = Depends(service_of)):
-    job = await run_in_threadpool(service.get_job, job_id)  # 404 before the stream starts
+    async def current() -> dict:
+        return service.job_snapshot(job_id) or await run_in_threadpool(service.get_job, job_id)
+
+    job = await current()  # 404 before the stream starts
 
     async def stream():
         nonlocal job
@@ -82,6 +90,6 @@ async def job_events(job_id: str, request: Request, service: Service = Depends(s
                 quiet = 0.0
             await asyncio.sleep(EVENT_POLL_S)
             quiet += EVENT_POLL_S
-            job = await run_in_threadpool(service.get_job, job_id)
+            job = await current()
 
     return StreamingResponse(stream(), media_type="text/event-stream", headers={"Cache-Control": "no-cache"})

@@ -8,7 +8,7 @@ from fastapi.responses import JSONResponse
 from .. import __version__
 from ..planners import PLANNERS
 from ..service import Service
-from .deps import COMMON, errors, service_of
+from .deps import COMMON, service_of
 from .schemas import Health, Planner, Ready
 
 router = APIRouter(tags=["system"], responses=COMMON)

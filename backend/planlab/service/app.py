@@ -7,6 +7,14 @@ job the store does not hold.  The executor's events move the job to ``running`` 
 to ``succeeded`` or ``failed``; a watchdog fails jobs over their time limit; on
 start-up, jobs a crash left ``queued`` or ``running`` are submitted again.
 
+The job objects of this process's active jobs, and of the last few thousand ended
+ones, live in memory, so ``GET /jobs/{id}`` is a dictionary look-up, not a database
+round trip.  Every change is written through: the store first (conditional on the
+status, as always), then the object in memory under the same condition, so memory
+never shows a state the store does not hold.  Progress is the exception: memory has
+every report, the store one per ``PROGRESS_WRITE_INTERVAL_S`` (what another process
+or a restart would see).
+
 C-space layers and wavefronts are computed by the executor as jobs of kind
 ``cspace`` that the request waits for; their results land in the C-space cache (and
 an in-memory LRU for wavefronts), so the next request for the same grid is served
@@ -23,6 +31,7 @@ import time
 import zlib
 from collections import OrderedDict
 from dataclasses import dataclass, field
+from datetime import datetime
 from pathlib import Path
 
 import numpy as np
@@ -38,18 +47,36 @@ from .cache import CSpaceCache
 from .errors import Conflict, ServiceError, TooBusy, TooLarge, Unavailable, refine
 from .executors import Executor, Task, make_executor
 from .settings import Settings
-from .store import TERMINAL, Store, now
+from .store import TERMINAL, UNFINISHED, Store, iso, now
 
 log = logging.getLogger("planlab.service")
 #: Jobs that crashed the service this many times are not resubmitted again.
 MAX_ATTEMPTS = 3
-PROGRESS_WRITE_INTERVAL_S = 0.2
+#: How often a running job's progress is written to the store (memory has it at once).
+PROGRESS_WRITE_INTERVAL_S = 1.0
+#: Ended jobs kept in memory for ``GET /jobs/{id}`` (an ended job never changes again).
+ENDED_JOBS_KEPT = 4096
+
+
+def _public(values: dict) -> dict:
+    """The columns of a job transition as fields of the job object (see :func:`store.job_json`)."""
+    shown = {}
+    for name, value in values.items():
+        if name == "timings":
+            shown["timings_ms"] = value
+        elif isinstance(value, datetime):
+            shown[name] = iso(value)
+        else:
+            shown[name] = value
+    return shown
 
 
 @dataclass
 class _Active:
     """What the service remembers of a job between its submission and its end."""
 
+    #: The job object as ``GET /jobs/{id}`` serves it; replaced on every change, never
+    #: mutated, so a reader may serialise the dict it got without a lock.
     job: dict
     tasks: int
     sync: bool = False  # a request of the API waits for it (C-space layers, wavefronts) and takes its output
@@ -68,6 +95,7 @@ class Service:
         self.cache = CSpaceCache(self.settings.cache_dir)
         self.executor = executor or make_executor(self.settings.executor, self.settings.workers)
         self._active: dict[str, _Active] = {}
+        self._ended: dict[str, dict] = {}  # insertion order: the oldest is dropped first
         self._sync_outputs: dict[str, dict] = {}
         self._wavefronts: OrderedDict[tuple, np.ndarray] = OrderedDict()
         self._lock = threading.Lock()
@@ -230,7 +258,8 @@ class Service:
             workers = 0
         if workers <= 0:
             raise Unavailable(f"the {self.executor.kind} executor has no workers", None)
-        queued = self.store.count_jobs(("queued",))
+        with self._lock:  # every unfinished job of the store is active here (resubmitted at start-up)
+            queued = sum(1 for active in self._active.values() if active.job["status"] == "queued")
         if queued >= self.settings.max_queued_jobs:
             raise TooBusy(f"{queued} jobs are queued, the limit is {self.settings.max_queued_jobs}; retry later", None)
 
@@ -255,36 +284,53 @@ class Service:
             self._active[job["id"]] = _Active(job=job, tasks=len(tasks), sync=sync)
         self.executor.submit(job["id"], tasks)
 
+    def job_snapshot(self, job_id: str) -> dict | None:
+        """The job object if memory has it (active, or ended recently), else None; never waits.
+
+        The dict is shared: read it, do not change it.
+        """
+        active = self._active.get(job_id)
+        if active is not None:
+            return active.job
+        return self._ended.get(job_id)
+
     def get_job(self, job_id: str) -> dict:
-        return self.store.get_job(job_id)
+        job = self.job_snapshot(job_id)
+        if job is None:
+            job = self.store.get_job(job_id)
+            if job["status"] in TERMINAL:
+                with self._lock:
+                    self._keep_ended(job)
+        return dict(job)
 
     def list_jobs(self, status: str | None = None, environment_id: str | None = None, offset: int = 0,
                   limit: int = 100) -> dict:
         items, total = self.store.list_jobs(status, environment_id, offset, limit)
+        items = [self.job_snapshot(item["id"]) or item for item in items]  # progress newer than the store's
         return {"items": items, "total": total, "offset": offset, "limit": limit}
 
     def result(self, job_id: str) -> dict:
-        job = self.store.get_job(job_id)
         document = self.store.result(job_id)
         if document is None:
+            job = self.get_job(job_id)
             raise Conflict(f"job {job_id} is {job['status']}: it has no result", "job_id", "no_result")
         return document
 
     def cancel(self, job_id: str) -> dict:
-        job = self.store.get_job(job_id)
+        job = self.get_job(job_id)
         if job["status"] in TERMINAL:
             return job
         self.executor.cancel(job_id)
-        if self.store.transition(job_id, status="cancelled", message="cancelled", finished_at=now()):
+        if self._transition(job_id, status="cancelled", message="cancelled", finished_at=now()):
             self._forget(job_id)
-        return self.store.get_job(job_id)
+        return self.get_job(job_id)
 
     def wait(self, job_id: str, timeout: float) -> dict:
         with self._lock:
             active = self._active.get(job_id)
         if active is not None:
             active.done.wait(timeout)
-        return self.store.get_job(job_id)
+        return self.get_job(job_id)
 
     # -- C-space --------------------------------------------------------------
 
@@ -363,6 +409,40 @@ class Service:
             raise ServiceError(error["message"], error["field"], "invalid_input")
         raise Unavailable(error["message"], error["field"], error["code"])
 
+    # -- job state: the store, written through to memory ------------------------
+
+    def _transition(self, job_id: str, *, only_from: tuple[str, ...] = UNFINISHED, **values) -> bool:
+        """Change the job in the store if its status is in ``only_from``, then in memory; True if it changed."""
+        if not self.store.transition(job_id, only_from=only_from, **values):
+            return False
+        self._show(job_id, only_from, values)
+        return True
+
+    def _show(self, job_id: str, only_from: tuple[str, ...], values: dict) -> None:
+        # The same condition as the store's, so a late event cannot undo an end in memory either.
+        with self._lock:
+            active = self._active.get(job_id)
+            if active is not None and active.job["status"] in only_from:
+                active.job = active.job | _public(values)
+
+    def _report(self, job_id: str, active: _Active, overall: float, message: str) -> None:
+        """A running job's progress: in memory at once, in the store at most every PROGRESS_WRITE_INTERVAL_S."""
+        values = {"progress": round(overall, 4), "message": message[:500]}
+        self._show(job_id, ("running",), values)
+        moment = time.monotonic()
+        with self._lock:
+            due = moment - active.last_write >= PROGRESS_WRITE_INTERVAL_S
+            if due:
+                active.last_write = moment
+        if due:
+            self.store.transition(job_id, only_from=("running",), **values)
+
+    def _keep_ended(self, job: dict) -> None:
+        """Remember an ended job (caller holds the lock); the oldest go first."""
+        self._ended[job["id"]] = job
+        while len(self._ended) > ENDED_JOBS_KEPT:
+            del self._ended[next(iter(self._ended))]
+
     # -- executor events (called from the executor's threads) ----------------
 
     def started(self, job_id: str) -> None:
@@ -370,19 +450,15 @@ class Service:
             active = self._active.get(job_id)
             if active is not None and active.started is None:
                 active.started = time.monotonic()
-        self.store.transition(job_id, only_from=("queued",), status="running", started_at=now(), message="running")
+        self._transition(job_id, only_from=("queued",), status="running", started_at=now(), message="running")
 
     def progress(self, job_id: str, index: int, fraction: float, message: str) -> None:
         with self._lock:
             active = self._active.get(job_id)
             if active is None:
                 return
-            moment = time.monotonic()
-            if moment - active.last_write < PROGRESS_WRITE_INTERVAL_S:
-                return
-            active.last_write = moment
             overall = (len(active.outputs) + min(max(fraction, 0.0), 1.0)) / active.tasks
-        self.store.transition(job_id, only_from=("running",), progress=round(overall, 4), message=message[:500])
+        self._report(job_id, active, overall, message)
 
     def task_done(self, job_id: str, index: int, output: dict) -> None:
         with self._lock:
@@ -390,10 +466,9 @@ class Service:
             if active is None:
                 return
             active.outputs[index] = output
-            complete = len(active.outputs) == active.tasks
-        if not complete:
-            self.store.transition(job_id, only_from=("running",), progress=round(len(active.outputs) / active.tasks, 4),
-                                  message=f"{len(active.outputs)} of {active.tasks} tasks done")
+            done = len(active.outputs)
+        if done < active.tasks:
+            self._report(job_id, active, done / active.tasks, f"{done} of {active.tasks} tasks done")
             return
         try:
             document, message = self._document(job_id, active)
@@ -404,7 +479,10 @@ class Service:
         timings = {"queued": round(((active.started or time.monotonic()) - active.submitted) * 1000.0, 3),
                    "run": round((time.monotonic() - (active.started or active.submitted)) * 1000.0, 3)}
         timings.update(document.get("timings_ms", {}) if active.job["kind"] == "plan" else {})
-        self.store.finish(job_id, document, timings, message)
+        finished = now()
+        if self.store.finish(job_id, document, timings, message, finished_at=finished):
+            self._show(job_id, UNFINISHED, {"status": "succeeded", "progress": 1.0, "message": message,
+                                            "timings": timings, "finished_at": finished})
         self._forget(job_id)
 
     def _document(self, job_id: str, active: _Active) -> tuple[dict, str]:
@@ -430,15 +508,19 @@ class Service:
         return {"shape": output["shape"], "goal_voxel": output["goal_voxel"], "cache": output["cache"]}, "wavefront ready"
 
     def failed(self, job_id: str, code: str, message: str, field: str | None = None) -> None:
-        self.store.transition(job_id, status="failed", message=message[:500], finished_at=now(),
-                              error={"code": code, "message": message, "field": field})
+        self._transition(job_id, status="failed", message=message[:500], finished_at=now(),
+                         error={"code": code, "message": message, "field": field})
         self._forget(job_id)
 
     def _forget(self, job_id: str) -> None:
         with self._lock:
-            active = self._active.pop(job_id, None)
-        if active is not None:
-            active.done.set()
+            active = self._active.get(job_id)
+            if active is None:
+                return
+            if active.job["status"] in TERMINAL:
+                self._keep_ended(active.job)  # before it leaves the active table: readers always find it
+            del self._active[job_id]
+        active.done.set()
 
     def _watch_time_limits(self) -> None:
         limit = self.settings.job_timeout_s

@@ -44,16 +44,19 @@ def iso(moment: datetime | None) -> str | None:
 
 def make_engine(url: str) -> Engine:
     if url.startswith("sqlite"):
-        engine = create_engine(url, connect_args={"check_same_thread": False, "timeout": 30})
+        # A pool as large as the API's thread pool: connections are reused, not opened per request.
+        engine = create_engine(url, connect_args={"check_same_thread": False, "timeout": 30},
+                               pool_size=40, max_overflow=10)
 
         @event.listens_for(engine, "connect")
         def _sqlite_pragmas(connection, _record) -> None:
             cursor = connection.cursor()
-            cursor.execute("PRAGMA journal_mode=WAL")
             cursor.execute("PRAGMA synchronous=NORMAL")
             cursor.execute("PRAGMA foreign_keys=ON")
             cursor.close()
 
+        with engine.connect() as connection:  # WAL is a property of the file: set once, not per connection
+            connection.exec_driver_sql("PRAGMA journal_mode=WAL")
         return engine
     return create_engine(url, pool_pre_ping=True, pool_size=10, max_overflow=20)
 
@@ -204,10 +207,6 @@ class Store:
             rows = session.scalars(query.order_by(JobRow.created_at.desc(), JobRow.id).offset(offset).limit(limit))
             return [job_json(row) for row in rows], int(total or 0)
 
-    def count_jobs(self, statuses: Iterable[str]) -> int:
-        with self.session() as session:
-            return int(session.scalar(select(func.count()).select_from(JobRow).where(JobRow.status.in_(list(statuses)))) or 0)
-
     def unfinished_jobs(self) -> list[dict]:
         with self.session() as session:
             rows = session.scalars(select(JobRow).where(JobRow.status.in_(UNFINISHED)).order_by(JobRow.created_at))
@@ -229,12 +228,14 @@ class Store:
                         attempts=JobRow.attempts + 1)
             )
 
-    def finish(self, job_id: str, document: dict, timings: dict, message: str = "done") -> bool:
+    def finish(self, job_id: str, document: dict, timings: dict, message: str = "done",
+               finished_at: datetime | None = None) -> bool:
         """Store the result and mark the job succeeded, unless it already ended."""
         with self.session() as session, session.begin():
             result = session.execute(
                 update(JobRow).where(JobRow.id == job_id, JobRow.status.in_(UNFINISHED))
-                .values(status="succeeded", progress=1.0, message=message, timings=timings, finished_at=now())
+                .values(status="succeeded", progress=1.0, message=message, timings=timings,
+                        finished_at=finished_at or now())
             )
             if result.rowcount != 1:
                 return False

@@ -12,6 +12,7 @@ from __future__ import annotations
 import collections
 import logging
 import multiprocessing
+import os
 import signal
 import threading
 import time
@@ -23,6 +24,8 @@ from . import Events, Task
 log = logging.getLogger("planlab.service")
 #: spawn, not fork: the API process has threads (uvicorn, SQLAlchemy) that fork would copy half-way.
 CONTEXT = multiprocessing.get_context("spawn")
+#: Added to a worker's nice value (Linux: the API keeps a larger share of the CPU).
+WORKER_NICENESS = 5
 
 
 def _die_with_parent() -> None:
@@ -35,9 +38,18 @@ def _die_with_parent() -> None:
         pass
 
 
+def _yield_to_the_api() -> None:
+    """Run below the API process's priority: a busy pool must not slow down its answers."""
+    try:
+        os.nice(WORKER_NICENESS)
+    except (OSError, AttributeError):
+        pass
+
+
 def worker_main(connection: Connection) -> None:
     """The loop of one worker process: receive a task, run it, send progress and the outcome."""
     _die_with_parent()
+    _yield_to_the_api()
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C on the server is the supervisor's to handle
     from ...core.errors import InvalidInput
     from .. import tasks
