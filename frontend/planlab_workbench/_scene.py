@@ -210,7 +210,8 @@ class SceneView:
         self._handles["/stack/voxels"] = self.scene.add_batched_meshes_simple(
             "/stack/voxels", vertices, faces, np.tile([1.0, 0, 0, 0], (len(centres_all), 1)), centres_all,
             batched_scales=scales_all, batched_colors=colours if len(colours) else (150, 120, 200), lod="off",
-            opacity=opacity if opacity < 0.99 else None, cast_shadow=False, receive_shadow=False)
+            # toon shading: the standard (PBR) material renders several times slower in software WebGL
+            material="toon3", opacity=opacity if opacity < 0.99 else None, cast_shadow=False, receive_shadow=False)
         if poses:
             points = np.array([[p[0], p[1], (p[2] % 360.0) * per_degree] for p in poses])
             colours_p = np.array([START_COLOUR, GOAL_COLOUR][: len(points)], dtype=np.uint8)

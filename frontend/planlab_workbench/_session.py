@@ -95,6 +95,8 @@ class Session:
         self.result: dict | None = None
         self.result_revision: int | None = None
         self.job_id: str | None = None
+        #: What the tab showed of each job it followed: ``{job id: [{"status", "progress", "message"}, ...]}``.
+        self.job_updates: dict[str, list[dict]] = {}
         self.layer_cache: dict[tuple, dict] = {}
         self.layer: dict | None = None
         self.wanted_layer: int | None = None
@@ -910,19 +912,12 @@ class Session:
     def _follow_job(self, job_id: str, planners: list[str], revision: int | None) -> None:
         try:
             job = self._watch_job(job_id, self.gui_plan_progress, self.gui_job_status)
-            if job["status"] == "succeeded":
+            if self._job_succeeded(job, self.gui_job_status, "Plan"):
                 result = self.api.result(job_id)
                 with self.lock:
                     self.result, self.result_revision = result, revision
                     self._show_results()
                 self.gui_job_status.content = f"Job `{job_id}` succeeded."
-            elif job["status"] == "cancelled":
-                self.gui_job_status.content = f"Job `{job_id}` was cancelled."
-            else:
-                error = job.get("error") or {}
-                message = error.get("message") or job.get("message") or "no reason given"
-                self.gui_job_status.content = f"Job `{job_id}` **failed**: {message}"
-                self.notify("Job failed", message, color="red", seconds=20.0)
         finally:
             with self.lock:
                 self.job_id = None
@@ -957,11 +952,25 @@ class Session:
             time.sleep(0.2)
         return job
 
-    @staticmethod
-    def _show_progress(job: dict, bar, status) -> None:
+    def _show_progress(self, job: dict, bar, status) -> None:
         progress = float(job.get("progress") or 0.0)
+        self.job_updates.setdefault(job["id"], []).append(
+            {"status": job["status"], "progress": progress, "message": job.get("message")})
         bar.value = max(0.0, min(100.0, 100.0 * progress))
         status.content = f"Job `{job['id']}`: {job['status']} {100 * progress:.0f}% {job.get('message') or ''}"
+
+    def _job_succeeded(self, job: dict, status, what: str) -> bool:
+        """True for a succeeded job; otherwise say how it ended (a failure with the API's reason, also as a notification)."""
+        if job["status"] == "succeeded":
+            return True
+        if job["status"] == "cancelled":
+            status.content = f"{what} (job `{job['id']}`) was cancelled."
+            return False
+        error = job.get("error") or {}
+        message = error.get("message") or job.get("message") or "no reason given"
+        status.content = f"{what} (job `{job['id']}`) **{job['status']}**: {message}"
+        self.notify(f"{what} failed", message, color="red", seconds=20.0)
+        return False
 
     @_guarded
     def _cancel_job(self) -> None:
@@ -1118,9 +1127,7 @@ class Session:
             job = self._watch_job(job["id"], self.gui_bench_progress, self.gui_bench_tables)
         finally:
             self.gui_bench_progress.visible = False
-        if job["status"] != "succeeded":
-            message = (job.get("error") or {}).get("message") or job["status"]
-            self.gui_bench_tables.content = f"Benchmark **{job['status']}**: {message}"
+        if not self._job_succeeded(job, self.gui_bench_tables, "Benchmark"):
             return
         report = self.api.result(job["id"])
         self.gui_bench_tables.content = _benchmark_tables(report)

@@ -131,6 +131,10 @@ def drag(page, start: tuple[float, float], end: tuple[float, float], steps: int 
     page.mouse.up()
 
 
+def set_number(page, label: str, value) -> None:
+    set_vector(page, label, [value])
+
+
 def set_text(page, label: str, value: str) -> None:
     """Type into a GUI text input (its label's ``for`` does not name the input, so find it by row)."""
     box = gui_row_inputs(page, label).first

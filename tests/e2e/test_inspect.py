@@ -1,0 +1,179 @@
+"""The C-space inspector and the Compare tab's tools in a real browser, against real API processes.
+
+One page on a coarse grid (2 m cells, 24 θ-layers) so that every job is small: the
+wavefront colour map, the 3-D voxel stack, the box animated along a path and the
+benchmark panel. Each step is checked in the tab's server-side state and the API,
+and writes a screenshot.
+"""
+
+from __future__ import annotations
+
+
+import numpy as np
+import pytest
+
+from planlab_workbench import _geometry as geo
+
+from ._page import (canvas_png, changed_fraction, choose, open_page, open_tab, session_of, set_number, set_slider,
+                    wait_for_camera, wait_for_layer, wait_until)
+from .test_workbench import ROOM
+
+pytestmark = pytest.mark.e2e
+
+GRID = {"resolution": 2.0, "theta_steps": 24}
+INSPECT = {**ROOM, "name": "e2e-inspect", "grid": GRID}
+
+
+@pytest.fixture(scope="module")
+def inspected(client):
+    return client.upload_environment(INSPECT)
+
+
+@pytest.fixture(scope="module")
+def tab(browser, workbench, inspected):
+    known = set(workbench.sessions)
+    page = open_page(browser, f"{workbench.url}/?env={inspected['id']}")
+    session = session_of(workbench, known)
+    wait_until(lambda: session.draft is not None and session.draft.env_id == inspected["id"], 20,
+               message="the environment to open")
+    open_tab(page, "C-space")
+    wait_for_layer(session)
+    yield page, session
+    page.close()
+
+
+def _last_job(session, before: set[str]) -> str:
+    return wait_until(lambda: next((job for job in session.job_updates if job not in before), None), 20,
+                      message="the tab to follow a new job")
+
+
+def _ended(session, job_id: str, status: str, timeout: float = 60.0) -> list[dict]:
+    wait_until(lambda: any(u["status"] in ("succeeded", "failed", "cancelled") for u in session.job_updates[job_id]),
+               timeout, message=f"job {job_id} to end")
+    updates = session.job_updates[job_id]
+    assert updates[-1]["status"] == status, updates
+    return updates
+
+
+def test_wavefront_colours_the_current_layer(tab, client, inspected, screenshots):
+    page, session = tab
+    wait_for_layer(session)
+    before = canvas_png(page)
+    page.get_by_label("Wavefront of the goal", exact=True).check()
+    goal = tuple(INSPECT["goal"])
+
+    def reachable(k: int) -> int:
+        values = client.wavefront_layer(inspected["id"], k, goal=goal, **GRID)["values"]
+        return int((np.asarray(values) >= 0).sum())
+
+    wait_until(lambda: session.view.shown["wavefront"] and session.view.shown["wavefront_layer"] == 0, 30,
+               message="the wavefront of layer 0")
+    assert session.view.shown["wavefront_reachable"] == reachable(0) > 0
+    page.wait_for_timeout(800)
+    coloured = canvas_png(page)
+    assert changed_fraction(before, coloured) > 0.02, "the colour map did not appear on the canvas"
+    coloured.save(screenshots / "22-wavefront.png")
+    set_slider(page, "θ layer", 6)  # 90°: another layer, another set of reachable cells
+    wait_until(lambda: session.view.shown["wavefront_layer"] == 6, 30, message="the wavefront of layer 6")
+    assert session.view.shown["wavefront_reachable"] == reachable(6)
+    page.get_by_label("Wavefront of the goal", exact=True).uncheck()
+    wait_until(lambda: not session.view.shown["wavefront"], 20, message="the wavefront hidden")
+    set_slider(page, "θ layer", 0)
+    wait_until(lambda: session.view.shown["layer"] == 0, 20, message="layer 0")
+
+
+def test_voxel_stack_toggles_the_3d_view(tab, client, inspected, screenshots):
+    page, session = tab
+    page.wait_for_timeout(500)
+    flat = canvas_png(page)
+    page.get_by_label("3-D voxel stack", exact=True).check()
+    wait_until(lambda: session.view.shown["stack_visible"], 30, message="the voxel stack")
+    shown = [k for k in range(0, 24, 2)]  # 24 layers, at most 18 in the stack: every second one
+    assert session.view.shown["stack_layers"] == len(shown)
+    runs = sum(len(run) for k in shown for run in client.cspace_layer(inspected["id"], k, **GRID)["rows"])
+    assert session.view.shown["stack_voxels"] == runs > 0
+    wait_for_camera(session, (50, 30, 20))  # tilted towards the stack
+    stacked = canvas_png(page)
+    assert changed_fraction(flat, stacked) > 0.05, "the canvas did not show the stack"
+    stacked.save(screenshots / "23-voxel-stack.png")
+    page.get_by_label("3-D voxel stack", exact=True).uncheck()
+    wait_until(lambda: not session.view.shown["stack_visible"], 10, message="the stack hidden")
+    wait_for_camera(session, (50, 30, 0))
+
+
+@pytest.fixture(scope="module")
+def planned(tab, client):
+    """astar_c and astar_rr planned from the page, with their search recorded for the replay."""
+    page, session = tab
+    open_tab(page, "Compare")
+    assert session.gui_record.value  # "Record search for replay" is on by default
+    for planner in ("astar_c", "astar_rr"):
+        page.get_by_label(planner, exact=True).check()
+    before = set(session.job_updates)
+    page.get_by_role("button", name="Plan").click()
+    job_id = _last_job(session, before)
+    _ended(session, job_id, "succeeded", timeout=120)
+    wait_until(lambda: session.result is not None, 20, message="the plan result")
+    page.locator("table").filter(has_text="verified").wait_for()
+    return {entry["planner"]: entry for entry in client.result(job_id)["results"]}
+
+
+def test_animation_moves_the_box_along_the_path(tab, planned, screenshots):
+    page, session = tab
+    path = planned["astar_rr"]["path"]
+    page.get_by_text("Animate", exact=True).click()
+    choose(page, "Path", "astar_rr")
+    wait_until(lambda: session.gui_anim_planner.value == "astar_rr", 10, message="the astar_rr path")
+    wait_until(lambda: session.view.shown.get("anim_pose") is not None, 10, message="the box on the path")
+    assert session.view.shown["anim_pose"] == pytest.approx(list(geo.interpolate(path, 0.0)))
+    page.wait_for_timeout(600)
+    at_start = canvas_png(page)
+    set_slider(page, "Time", 0.5)
+    middle = list(geo.interpolate(path, 0.5))
+    wait_until(lambda: session.view.shown["anim_pose"] == pytest.approx(middle), 10, message="the box half-way")
+    assert np.hypot(middle[0] - path[0][0], middle[1] - path[0][1]) > 10
+    page.wait_for_timeout(600)
+    half_way = canvas_png(page)
+    assert changed_fraction(at_start, half_way) > 0.001, "the box did not move on the canvas"
+    half_way.save(screenshots / "24-animate.png")
+    page.get_by_label("Play path", exact=True).check()
+    first = list(session.view.shown["anim_pose"])
+    wait_until(lambda: session.view.shown["anim_pose"] != first, 10, message="the box to move by itself")
+    page.get_by_label("Play path", exact=True).uncheck()
+    wait_until(lambda: not session._playing_path, 5, message="the animation to stop")
+    page.wait_for_timeout(300)
+    stopped = list(session.view.shown["anim_pose"])
+    page.wait_for_timeout(500)
+    assert session.view.shown["anim_pose"] == stopped
+
+
+def test_benchmark_panel_shows_tables_and_box_plots(tab, client, inspected, screenshots):
+    page, session = tab
+    page.get_by_text("Benchmark", exact=True).click()
+    set_number(page, "Queries", "2")
+    wait_until(lambda: session.gui_bench_queries.value == 2, 10, message="two queries")
+    before = set(session.job_updates)
+    page.get_by_role("button", name="Run benchmark").click()
+    job_id = _last_job(session, before)
+    _ended(session, job_id, "succeeded", timeout=180)
+    job = client.job(job_id)
+    assert job["kind"] == "benchmark" and job["environment_id"] == inspected["id"]
+    report = client.result(job_id)
+    planners = list(report["tables"]["reconfigurations"])
+    assert len(planners) >= 3
+    page.get_by_text("Table 1 — reconfigurations").wait_for(timeout=20_000)
+    page.get_by_text("Table 2 — time (ms)").wait_for()
+    tables = page.locator("table").filter(has_text="std")
+    assert tables.count() == 2
+    for planner in planners:
+        assert tables.first.locator("tr", has=page.get_by_role("cell", name=planner, exact=True)).count() == 1
+        mean = report["tables"]["reconfigurations"][planner]["mean"]
+        row = tables.first.locator("tr", has=page.get_by_role("cell", name=planner, exact=True)).inner_text()
+        assert f"{mean:.4g}" in row
+    chart = page.locator(".js-plotly-plot").filter(has_text="reconfigurations").last
+    chart.wait_for(timeout=20_000)
+    boxes = chart.locator("g.trace.boxes")
+    wait_until(lambda: boxes.count() == 2 * len(planners), 20, message="one box per planner and metric")
+    chart.scroll_into_view_if_needed()
+    page.wait_for_timeout(500)
+    page.screenshot(path=str(screenshots / "26-benchmark.png"))
