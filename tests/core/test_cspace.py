@@ -190,3 +190,12 @@ def test_non_convex_footprint_and_obstacle_match_the_reference():
     fast = build(env, grid).occupancy
     assert not np.any(build_reference(env, grid) & ~fast)
     assert not np.any(fast & ~build_reference(env, grid, margin=env.robot.margin * LOOSE + 1e-6))
+
+
+def test_progress_builds_in_chunks_with_the_same_result():
+    env = corridor_env(5.1)
+    grid = make_grid(env, 0.5, 36)
+    reports = []
+    chunked = build(env, grid, progress=lambda fraction, message: reports.append(fraction))
+    assert np.array_equal(chunked.bits, build(env, grid).bits)
+    assert reports == sorted(reports) and reports[-1] == 1.0 and len(reports) == 9  # chunks of 4 layers

@@ -32,7 +32,7 @@ def random_bits(rng, nt, ny, nx, density):
     bits = (blocked * kernels.VOXEL).astype(np.uint8)
     extra = rng.random((3, nt, ny, nx)) < density / 2  # edges blocked on their own, as thin obstacles do
     bits |= (extra[0] * kernels.EDGE_X) | (extra[1] * kernels.EDGE_Y) | (extra[2] * kernels.EDGE_T)
-    kernels._close_edges(bits, nt, ny, nx)
+    kernels.close_edges(bits)
     return bits.reshape(-1)
 
 
@@ -50,7 +50,7 @@ def test_theta_wraps_and_unreachable_is_minus_one():
     nt, ny, nx = 8, 1, 2
     bits = np.zeros((nt, ny, nx), dtype=np.uint8)
     bits[:, :, 1] = kernels.VOXEL  # the second column is blocked everywhere
-    kernels._close_edges(bits, nt, ny, nx)
+    kernels.close_edges(bits)
     flat = bits.reshape(-1)
     dist = kernels.wavefront(flat, 0, nt, ny, nx)
     layers = dist.reshape(nt, ny, nx)[:, 0, 0]

@@ -193,7 +193,7 @@ def test_tclv_prefers_a_route_through_a_privileged_layer_as_in_the_paper():
     """The paper's example: north 21, west 19, up 11 through a privileged layer (11·2 = 22)."""
     nt, ny, nx = 24, 30, 30
     bits = np.zeros((nt, ny, nx), dtype=np.uint8)
-    kernels._close_edges(bits, nt, ny, nx)
+    kernels.close_edges(bits)
     flat = bits.reshape(-1)
     dist = np.full(flat.size, 1000, dtype=np.int32)
     start = (0 * ny + 5) * nx + 25

@@ -49,7 +49,7 @@ import json
 import math
 import time
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import Callable, Literal
 
 import numpy as np
 import shapely
@@ -132,12 +132,20 @@ def rotation_allowance(env: Environment, theta_steps: int) -> float:
     return 2.0 * footprint_radius(env.robot) * math.sin(math.pi / (2.0 * theta_steps))
 
 
-def build(env: Environment, grid: Grid, mode: CSpaceMode = "exact", *, stats: bool = False) -> CSpace:
+def build(
+    env: Environment,
+    grid: Grid,
+    mode: CSpaceMode = "exact",
+    *,
+    stats: bool = False,
+    progress: Callable[[float, str], None] | None = None,
+) -> CSpace:
     """Build the C-space of ``env`` on ``grid``.
 
     With ``stats`` the result's ``stats`` also counts the voxels that lie outside every
     C-obstacle piece's bounding box (decided by the bounding boxes alone) and the
-    scanline rows intersected.
+    scanline rows intersected.  With ``progress`` the layers are built in about ten
+    chunks and ``progress(fraction, message)`` is called after each (it may raise to stop).
     """
     if mode not in ("exact", "paper"):
         raise ValueError(f"unknown C-space mode {mode!r}")
@@ -147,11 +155,18 @@ def build(env: Environment, grid: Grid, mode: CSpaceMode = "exact", *, stats: bo
     margin = env.robot.margin
     disc = disc_polygon(margin, DISC_SIDES)
     disc_rot = disc_polygon(margin + rotation_allowance(env, grid.nt), DISC_SIDES)
-    bits, rows, in_bbox = kernels.build_cspace_bits(
-        obs_pts, obs_off, fp_pts, fp_off, disc, disc_rot,
-        np.asarray(grid.bounds, dtype=np.float64), grid.resolution,
-        grid.nx, grid.ny, grid.nt, mode == "exact", stats,
-    )
+    bounds = np.asarray(grid.bounds, dtype=np.float64)
+    bits = np.zeros(grid.shape, dtype=np.uint8)
+    chunk = grid.nt if progress is None else max(1, -(-grid.nt // 10))
+    rows = in_bbox = 0
+    for k0 in range(0, grid.nt, chunk):
+        k1 = min(k0 + chunk, grid.nt)
+        r, b = kernels.build_cspace_layers(bits, obs_pts, obs_off, fp_pts, fp_off, disc, disc_rot, bounds,
+                                           grid.resolution, k0, k1, mode == "exact", stats)
+        rows, in_bbox = rows + r, in_bbox + b
+        if progress is not None:
+            progress(k1 / grid.nt, f"built θ-layers {k1}/{grid.nt}")
+    kernels.close_edges(bits)
     elapsed = (time.perf_counter() - started) * 1000.0
     info = {"voxels": grid.voxels, "obstacle_pieces": len(obs_off) - 1, "footprint_pieces": len(fp_off) - 1}
     if stats:

@@ -244,15 +244,16 @@ def _mark_outside(lo_x, hi_x, lo_y, hi_y, x0, y0, res, nx, ny, out, bit):
 
 
 @njit(cache=True)
-def build_cspace_bits(obs_pts, obs_off, fp_pts, fp_off, disc, disc_rot, bounds, res, nx, ny, nt, exact, stats):
-    """The C-space bits (see module doc) of convex obstacle pieces and footprint pieces.
+def build_cspace_layers(bits, obs_pts, obs_off, fp_pts, fp_off, disc, disc_rot, bounds, res, k0, k1, exact, stats):
+    """Rasterise layers ``k0 .. k1-1`` of the C-space bits (see module doc) into ``bits``.
 
-    ``disc`` is the polygon standing for the margin's disc, ``disc_rot`` the one for
-    margin + the rotation sweep allowance.  With ``exact`` False only voxel centres are
-    tested (the paper's method) and an edge is free when both of its ends are.
-    Returns ``(bits[nt, ny, nx], rows_tested, cells_in_some_bbox)``.
+    Obstacles and footprint come as convex pieces (points, offsets).  ``disc`` is the
+    polygon standing for the margin's disc, ``disc_rot`` the one for margin + the
+    rotation sweep allowance.  With ``exact`` False only voxel centres are tested (the
+    paper's method).  :func:`close_edges` must run once all layers are done.
+    Returns ``(rows_tested, cells_in_some_bbox)``.
     """
-    bits = np.zeros((nt, ny, nx), dtype=np.uint8)
+    nt, ny, nx = bits.shape
     x0 = bounds[0]
     y0 = bounds[1]
     h = 0.5 * res
@@ -265,7 +266,7 @@ def build_cspace_bits(obs_pts, obs_off, fp_pts, fp_off, disc, disc_rot, bounds, 
     in_bbox = 0
     mask = np.zeros((ny, nx), dtype=np.bool_)
     step = 2.0 * np.pi / nt
-    for k in range(nt):
+    for k in range(k0, k1):
         layer = bits[k]
         c = np.cos(k * step)
         s = np.sin(k * step)
@@ -301,13 +302,14 @@ def build_cspace_bits(obs_pts, obs_off, fp_pts, fp_off, disc, disc_rot, bounds, 
                     if mask[j, i]:
                         in_bbox += 1
                         mask[j, i] = False
-    _close_edges(bits, nt, ny, nx)
-    return bits, rows, in_bbox
+    return rows, in_bbox
 
 
 @njit(cache=True)
-def _close_edges(bits, nt, ny, nx):
-    """An edge is blocked when either end is, or when it leaves the grid."""
+def close_edges(bits):
+    """An edge is blocked when either end is, or when it leaves the grid (with ``exact`` off,
+    this alone decides the edges: free when both ends are)."""
+    nt, ny, nx = bits.shape
     for k in range(nt):
         kn = k + 1 if k + 1 < nt else 0
         for j in range(ny):

@@ -103,15 +103,17 @@ class CSpaceCache:
         self.put_blob(space.key, pack(space))
 
     def get_or_build(self, env: Environment, grid: Grid, mode: CSpaceMode = "exact",
-                     on_build: Callable[[], None] | None = None) -> tuple[CSpace, str]:
-        """The cached C-space, else a fresh build (``on_build`` is called before building)."""
+                     on_build: Callable[[], None] | None = None,
+                     progress: Callable[[float, str], None] | None = None) -> tuple[CSpace, str]:
+        """The cached C-space, else a fresh build (``on_build`` is called before building,
+        ``progress(fraction, message)`` during it)."""
         key = cspace_module.content_key(env, grid, mode)
         space = self.get(key, grid)
         if space is not None:
             return space, "hit"
         if on_build is not None:
             on_build()
-        space = cspace_module.build(env, grid, mode)
+        space = cspace_module.build(env, grid, mode, progress=progress)
         self.put(space)
         return space, "miss"
 

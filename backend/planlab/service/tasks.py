@@ -46,6 +46,7 @@ def _space(payload: dict, progress: Progress):
     space, status = worker_cache(payload.get("cache_dir")).get_or_build(
         env, grid, payload.get("mode", "exact"),
         on_build=lambda: progress(0.1, f"building the C-space: {nt}x{ny}x{nx} = {grid.voxels:,} voxels"),
+        progress=lambda fraction, message: progress(0.1 + 0.8 * fraction, message),
     )
     return env, space, status
 
