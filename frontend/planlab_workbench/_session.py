@@ -224,6 +224,7 @@ class Session:
         self.gui_theta_steps = gui.add_number("θ steps", 72, min=1, max=720, step=1)
         gui.add_button("Build C-space").on_click(lambda _: self._jobs.submit(self._build_cspace))
         self.gui_cspace_progress = gui.add_progress_bar(0.0, visible=False, animated=True)
+        self.gui_cspace_job = gui.add_markdown("")
         self.gui_layer = gui.add_slider("θ layer", 0, 71, 1, 0)
         self.gui_layer.on_update(lambda _: self._request_layer())
         self.gui_play_layers = gui.add_checkbox("Sweep layers", False, hint="Play through the θ-layers")
@@ -747,29 +748,32 @@ class Session:
 
     @_guarded
     def _build_cspace(self) -> None:
+        """Build the C-space of the saved revision as a job of the API's pool, showing its progress."""
         target = self._cspace_target()
         if target is None:
             self.notify("C-space", "Save the environment first: the API builds C-spaces of stored environments.")
             return
         grid = self._grid()
-        with self.lock:
-            self.gui_layer.max = max(grid["theta_steps"] - 1, 0)
-            if self.gui_layer.value > self.gui_layer.max:
-                self.gui_layer.value = self.gui_layer.max
-            self.gui_cspace_progress.visible = True
-            self.gui_cspace_progress.value = 30.0
-            self.gui_cspace_info.content = "Building the C-space…"
+        self.gui_cspace_progress.value = 0.0
+        self.gui_cspace_progress.visible = True
+        self.gui_cspace_job.content = "Submitting the C-space build…"
         try:
-            started = time.perf_counter()
-            summary = self.api.cspace_summary(target[0], **grid)
+            job = self.api.build_cspace(target[0], **grid)
+            job = self._watch_job(job["id"], self.gui_cspace_progress, self.gui_cspace_job)
         finally:
             self.gui_cspace_progress.visible = False
-        self.layer_cache.clear()
-        self.stack = None
-        shape = summary.get("shape") or summary.get("grid", {}).get("shape")
-        build = summary.get("build_ms") or summary.get("timings_ms", {}).get("cspace")
-        self.gui_cspace_info.content = (f"C-space {shape} built in {_format(build)} ms "
-                                        f"(answered in {(time.perf_counter() - started) * 1e3:.0f} ms)")
+        if not self._job_succeeded(job, self.gui_cspace_job, "C-space build"):
+            return
+        summary = self.api.result(job["id"])
+        nt, ny, nx = summary["grid"]["shape"]
+        free = summary.get("free_fraction") or [0.0]
+        with self.lock:
+            self.gui_layer.max = max(nt - 1, 0)
+            if self.gui_layer.value > self.gui_layer.max:
+                self.gui_layer.value = self.gui_layer.max
+        self.gui_cspace_job.content = (
+            f"C-space {nt} × {ny} × {nx} ready (cache {summary.get('cache')}, built in {_format(summary.get('build_ms'))} ms); "
+            f"free per layer {100 * min(free):.0f}–{100 * max(free):.0f} %")
         self._request_layer()
         if self.gui_stack.value:
             self._load_stack()

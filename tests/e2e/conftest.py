@@ -15,7 +15,6 @@ import socket
 import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
 
 import pytest
@@ -51,7 +50,8 @@ def api_command(port: int) -> list[str]:
 class ApiProcess:
     """`planlab api` in a subprocess; stop() and start() again on the same port and data."""
 
-    def __init__(self, data_dir: Path):
+    def __init__(self, data_dir: Path, **settings: str):
+        self.settings = settings  # extra PLANLAB_* variables, e.g. a short job time limit
         self.port = free_port()
         self.url = f"http://127.0.0.1:{self.port}"
         self.data_dir = data_dir
@@ -59,7 +59,7 @@ class ApiProcess:
         self.process: subprocess.Popen | None = None
 
     def start(self) -> None:
-        env = dict(os.environ, PLANLAB_DATA_DIR=str(self.data_dir), PLANLAB_EXECUTOR="local")
+        env = dict(os.environ, PLANLAB_DATA_DIR=str(self.data_dir), PLANLAB_EXECUTOR="local", **self.settings)
         env.pop("DATABASE_URL", None)
         env.pop("PLANLAB_API_TOKEN", None)
         with self.log.open("ab") as log:

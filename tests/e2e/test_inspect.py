@@ -1,21 +1,28 @@
 """The C-space inspector and the Compare tab's tools in a real browser, against real API processes.
 
 One page on a coarse grid (2 m cells, 24 θ-layers) so that every job is small: the
-wavefront colour map, the 3-D voxel stack, the box animated along a path and the
-benchmark panel. Each step is checked in the tab's server-side state and the API,
-and writes a screenshot.
+C-space built as a job with progress, the wavefront colour map, the 3-D voxel stack,
+the box animated along a path and the benchmark panel. A failed
+C-space build runs against an API of its own with a short job time limit. Each step
+is checked in the tab's server-side state and the API, and writes a screenshot.
 """
 
 from __future__ import annotations
 
+import re
+import shutil
+import tempfile
+from pathlib import Path
 
 import numpy as np
 import pytest
 
+from planlab_workbench import Workbench
 from planlab_workbench import _geometry as geo
 
 from ._page import (canvas_png, changed_fraction, choose, open_page, open_tab, session_of, set_number, set_slider,
                     wait_for_camera, wait_for_layer, wait_until)
+from .conftest import ApiProcess, free_port
 from .test_workbench import ROOM
 
 pytestmark = pytest.mark.e2e
@@ -53,6 +60,89 @@ def _ended(session, job_id: str, status: str, timeout: float = 60.0) -> list[dic
     updates = session.job_updates[job_id]
     assert updates[-1]["status"] == status, updates
     return updates
+
+
+def _build(page, session) -> tuple[str, list[dict]]:
+    before = set(session.job_updates)
+    page.get_by_role("button", name="Build C-space").click()
+    job_id = _last_job(session, before)
+    return job_id, _ended(session, job_id, "succeeded")
+
+
+def test_build_cspace_is_a_job_whose_progress_the_page_follows(tab, client, inspected, screenshots):
+    page, session = tab
+    for label, value in (("Resolution", "0.1"), ("θ steps", "72")):  # 72 x 600 x 1000 voxels: a job of a while
+        set_number(page, label, value)
+    wait_until(lambda: session.gui_resolution.value == 0.1 and session.gui_theta_steps.value == 72, 10,
+               message="the fine grid")
+    job_id, updates = _build(page, session)  # a grid the API has not built yet: a cache miss
+    job = client.job(job_id)
+    assert job["kind"] == "cspace" and job["status"] == "succeeded" and job["environment_id"] == inspected["id"]
+    summary = client.result(job_id)
+    assert summary["grid"]["shape"] == [72, 600, 1000] and summary["cache"] == "miss"
+    assert updates[-1]["progress"] == pytest.approx(1.0) and updates[-1]["message"] == job["message"]
+    # The page followed the running job: its progress and the worker's messages, before the end.
+    running = [u for u in updates[:-1] if u["status"] == "running"]
+    assert running and all(0.0 <= u["progress"] < 1.0 and u["message"] for u in running), updates
+    page.get_by_text(re.compile(r"C-space 72 × 600 × 1000 ready \(cache miss")).wait_for(timeout=10_000)
+    assert session.gui_layer.max == 71
+    wait_until(lambda: session.view.shown["layer"] == 0 and session.view.shown.get("layer_cells")
+               and session.layer["shape"] == [600, 1000], 30, message="layer 0 of the built grid")
+    page.screenshot(path=str(screenshots / "20-cspace-build.png"))
+
+    for label, value in (("Resolution", "2"), ("θ steps", "24")):  # back to the file's grid, built when the page opened
+        set_number(page, label, value)
+    wait_until(lambda: session.gui_resolution.value == 2 and session.gui_theta_steps.value == 24, 10,
+               message="the file's grid")
+    job_id, updates = _build(page, session)
+    assert client.result(job_id)["cache"] == "hit"
+    page.get_by_text(re.compile(r"C-space 24 × 30 × 50 ready \(cache hit")).wait_for(timeout=10_000)
+    assert session.gui_layer.max == 23
+    wait_until(lambda: session.layer is not None and session.layer["shape"] == [30, 50], 30,
+               message="layer 0 of the file's grid")
+
+
+@pytest.fixture
+def strict_api():
+    """An API of its own whose jobs may run 0.1 s: a fine C-space build goes over it and fails."""
+    data_dir = Path(tempfile.mkdtemp(prefix="planlab-e2e-strict-"))
+    process = ApiProcess(data_dir, PLANLAB_JOB_TIMEOUT_S="0.1", PLANLAB_WORKERS="1")
+    process.start()
+    bench = Workbench(process.url, port=free_port()).start()
+    yield process, bench
+    bench.stop()
+    process.stop()
+    shutil.rmtree(data_dir, ignore_errors=True)
+
+
+def test_a_failed_cspace_build_shows_the_api_error(strict_api, browser, screenshots):
+    api, bench = strict_api
+    from planlab.client import Client
+
+    with Client(api.url) as strict:
+        env = strict.upload_environment(INSPECT)
+        page = open_page(browser, f"{bench.url}/?env={env['id']}")
+        try:
+            session = session_of(bench)
+            wait_until(lambda: session.draft is not None and session.draft.env_id == env["id"], 20,
+                       message="the environment to open")
+            open_tab(page, "C-space")
+            for label, value in (("Resolution", "0.1"), ("θ steps", "72")):  # 72 x 600 x 1000 voxels
+                set_number(page, label, value)
+            wait_until(lambda: session.gui_resolution.value == 0.1 and session.gui_theta_steps.value == 72, 10,
+                       message="the fine grid")
+            before = set(session.job_updates)
+            page.get_by_role("button", name="Build C-space").click()
+            job_id = _last_job(session, before)
+            _ended(session, job_id, "failed")
+            job = strict.job(job_id)
+            assert job["status"] == "failed" and job["error"]["code"] == "timeout"
+            page.get_by_text("C-space build failed").first.wait_for(timeout=10_000)
+            page.get_by_text(re.compile(r"C-space build \(job .*\) failed: the job ran over its time limit")).wait_for()
+            page.wait_for_timeout(700)
+            page.screenshot(path=str(screenshots / "21-cspace-build-failed.png"))
+        finally:
+            page.close()
 
 
 def test_wavefront_colours_the_current_layer(tab, client, inspected, screenshots):
