@@ -991,6 +991,8 @@ class Session:
         self.gui_metrics.content = ""
         self.gui_chart.visible = False
         self.gui_job_status.content = ""
+        self._replay_stop.set()
+        self.view.draw_expansion(np.zeros((0, 2), dtype=np.int64), None, 1.0, (0, 0, 0, 0))
 
     def _show_results(self) -> None:
         """Metrics table, bar chart, show/hide boxes, paths, animation and replay choices."""

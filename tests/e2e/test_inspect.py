@@ -2,7 +2,7 @@
 
 One page on a coarse grid (2 m cells, 24 θ-layers) so that every job is small: the
 C-space built as a job with progress, the wavefront colour map, the 3-D voxel stack,
-the box animated along a path and the benchmark panel. A failed
+the box animated along a path, the search replay and the benchmark panel. A failed
 C-space build runs against an API of its own with a short job time limit. Each step
 is checked in the tab's server-side state and the API, and writes a screenshot.
 """
@@ -235,6 +235,27 @@ def test_animation_moves_the_box_along_the_path(tab, planned, screenshots):
     stopped = list(session.view.shown["anim_pose"])
     page.wait_for_timeout(500)
     assert session.view.shown["anim_pose"] == stopped
+
+
+def test_search_replay_draws_the_expansion_on_the_current_layer(tab, planned, screenshots):
+    page, session = tab
+    expansion = np.asarray(planned["astar_rr"]["expansion"])
+    assert expansion.shape[1] == 3 and len(expansion) == planned["astar_rr"]["metrics"]["expanded"]
+    on_layer = int((expansion[:, 0] == 0).sum())  # the start is at θ = 0: layer 0 is searched
+    assert on_layer > 0 and session.gui_layer.value == 0
+    page.get_by_text("Search replay", exact=True).click()
+    choose(page, "Replay planner", "astar_rr")
+    wait_until(lambda: session.gui_replay_planner.value == "astar_rr", 10, message="astar_rr to replay")
+    page.wait_for_timeout(500)
+    before = canvas_png(page)
+    page.get_by_role("button", name="Replay search").click()
+    wait_until(lambda: 0 < session.view.shown.get("replay_cells", 0) < on_layer, 10, message="the replay under way")
+    wait_until(lambda: session.view.shown["replay_cells"] == on_layer, 20, message="every expansion on layer 0")
+    page.get_by_text(f"astar_rr: {on_layer} of {on_layer} expansions on layer 0 ({len(expansion)} in all)").wait_for()
+    page.wait_for_timeout(600)
+    replayed = canvas_png(page)
+    assert changed_fraction(before, replayed) > 0.005, "the replayed cells do not show on the canvas"
+    replayed.save(screenshots / "25-search-replay.png")
 
 
 def test_benchmark_panel_shows_tables_and_box_plots(tab, client, inspected, screenshots):
