@@ -43,6 +43,10 @@ METRIC_COLUMNS = (("reconfigurations", "reconf."), ("length", "length"), ("rotat
 GALLERY_SIZE = 24
 #: How many expanded voxels a planner that supports it records for the search replay.
 REPLAY_RECORD = 200_000
+#: The replay draws the expansions in this many steps over this many seconds (each step is one scene
+#: update: a browser rendering without a GPU falls behind when they come faster).
+REPLAY_STEPS = 30
+REPLAY_SECONDS = 3.0
 #: At most this many θ-layers in the 3-D voxel stack.
 STACK_LAYERS = 18
 
@@ -1103,7 +1107,7 @@ class Session:
         def replay() -> None:
             k = int(self.gui_layer.value)
             on_layer = expansion[expansion[:, 0] == k][:, 1:]
-            steps = 60
+            steps = REPLAY_STEPS
             for step in range(1, steps + 1):
                 if stop.is_set() or self.closed:
                     return
@@ -1111,7 +1115,7 @@ class Session:
                 self.view.draw_expansion(on_layer[:count], None, grid["resolution"], bounds)
                 self.gui_replay_info.content = (f"{entry['planner']}: {count} of {len(on_layer)} expansions on layer {k} "
                                                 f"({len(expansion)} in all)")
-                time.sleep(0.05)
+                time.sleep(REPLAY_SECONDS / steps)
 
         threading.Thread(target=replay, daemon=True).start()
 

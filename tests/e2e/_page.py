@@ -21,8 +21,13 @@ def wait_until(predicate, timeout: float = 30.0, interval: float = 0.1, message:
     raise AssertionError(f"timed out after {timeout:g} s waiting for {message}")
 
 
+#: How long a locator waits for the page (software WebGL on a busy machine can lag the server by seconds).
+PAGE_TIMEOUT_MS = 60_000
+
+
 def open_page(browser, url: str):
     page = browser.new_page()
+    page.set_default_timeout(PAGE_TIMEOUT_MS)
     page.goto(url)
     page.get_by_text("Connected", exact=True).wait_for(timeout=60_000)
     return page

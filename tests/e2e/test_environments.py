@@ -40,7 +40,7 @@ def tab(browser, workbench, client):
     start = client.upload_environment({**ROOM, "name": "e2e-envs-start"})
     page = open_page(browser, f"{workbench.url}/?env={start['id']}")
     session = session_of(workbench, known)
-    wait_until(lambda: session.draft is not None and session.draft.env_id == start["id"], 20,
+    wait_until(lambda: session.draft is not None and session.draft.env_id == start["id"], 30,
                message="the start environment to open")
     yield page, session
     page.close()
@@ -51,7 +51,7 @@ def _opened(session, predicate, what: str):
     def ready():
         draft = session.draft
         return draft if draft is not None and draft.env_id and predicate(draft) else None
-    return wait_until(ready, 20, message=what)
+    return wait_until(ready, 30, message=what)
 
 
 def test_create_an_environment_from_name_and_bounds(tab, client, screenshots):
@@ -62,7 +62,7 @@ def test_create_an_environment_from_name_and_bounds(tab, client, screenshots):
     set_vector(page, "Origin (x, y)", (10, 5))
     set_vector(page, "Size (w, h)", (80, 40))
     wait_until(lambda: session.gui_new_name.value == "e2e-created" and tuple(session.gui_new_size.value) == (80, 40)
-               and tuple(session.gui_new_origin.value) == (10, 5), 10, message="the new environment's inputs")
+               and tuple(session.gui_new_origin.value) == (10, 5), 30, message="the new environment's inputs")
     previous = session.draft.env_id
     page.get_by_role("button", name="Create", exact=True).click()
     draft = _opened(session, lambda d: d.env_id != previous, "the created environment to open")
@@ -70,8 +70,8 @@ def test_create_an_environment_from_name_and_bounds(tab, client, screenshots):
     assert stored["name"] == "e2e-created" and stored["revision"] == 1
     assert stored["environment"]["bounds"] == [10, 5, 90, 45]
     assert stored["environment"]["obstacles"] == []
-    wait_until(lambda: f"env={draft.env_id}" in url_query(page), 10, message="the shareable URL")
-    page.get_by_role("button", name="Open e2e-created").wait_for(timeout=15_000)
+    wait_until(lambda: f"env={draft.env_id}" in url_query(page), 30, message="the shareable URL")
+    page.get_by_role("button", name="Open e2e-created").wait_for()
     page.screenshot(path=str(screenshots / "10-create.png"))
 
 
@@ -96,9 +96,9 @@ def test_upload_a_file_with_the_upload_button(tab, client, tmp_path, screenshots
     assert [o["id"] for o in stored["obstacles"]] == [o["id"] for o in obstacles]
     for got, expected in zip(stored["obstacles"], obstacles):
         assert Polygon(got["polygon"]).equals(Polygon(expected["polygon"])), got
-    wait_until(lambda: session.view.shown["obstacles"] == len(obstacles), 10, message="the obstacles drawn")
-    page.get_by_text("Uploaded", exact=True).first.wait_for(timeout=10_000)
-    page.get_by_role("button", name=f"Open {name}").wait_for(timeout=15_000)
+    wait_until(lambda: session.view.shown["obstacles"] == len(obstacles), 30, message="the obstacles drawn")
+    page.get_by_text("Uploaded", exact=True).first.wait_for()
+    page.get_by_role("button", name=f"Open {name}").wait_for()
     page.screenshot(path=str(screenshots / f"11-upload-{path.suffix[1:]}.png"))
 
 
@@ -116,19 +116,19 @@ def test_duplicate_stores_a_copy_and_opens_it(tab, client):
     assert copy["name"] == "e2e-uploaded-copy" and copy["revision"] == 1
     assert copy["environment"]["obstacles"] == source["environment"]["obstacles"]
     assert source["name"] == "e2e-uploaded"  # the original is untouched
-    page.get_by_role("button", name="Open e2e-uploaded-copy").wait_for(timeout=15_000)
+    page.get_by_role("button", name="Open e2e-uploaded-copy").wait_for()
 
 
 def test_rename_writes_a_new_revision(tab, client, screenshots):
     page, session = tab
     env_id = session.draft.env_id  # the copy
     set_text(page, "Name", "e2e-renamed")
-    wait_until(lambda: session.gui_name.value == "e2e-renamed", 10, message="the name input")
+    wait_until(lambda: session.gui_name.value == "e2e-renamed", 30, message="the name input")
     page.get_by_role("button", name="Rename", exact=True).click()
-    wait_until(lambda: client.get_environment(env_id)["revision"] == 2, 15, message="revision 2 in the API")
+    wait_until(lambda: client.get_environment(env_id)["revision"] == 2, 30, message="revision 2 in the API")
     stored = client.get_environment(env_id)
     assert stored["name"] == "e2e-renamed" and stored["environment"]["name"] == "e2e-renamed"
-    page.get_by_role("button", name="Open e2e-renamed").wait_for(timeout=15_000)
+    page.get_by_role("button", name="Open e2e-renamed").wait_for()
     assert page.get_by_role("button", name="Open e2e-uploaded-copy", exact=True).count() == 0
     page.screenshot(path=str(screenshots / "12-rename.png"))
 
@@ -139,21 +139,21 @@ def test_drag_an_obstacle_with_its_handle_and_save(tab, client, screenshots):
     open_tab(page, "Draw")
     wait_for_camera(session, (50, 30, 0))
     choose(page, "Mode", "Select")
-    wait_until(lambda: session.gui_mode.value == "Select", 10, message="select mode")
+    wait_until(lambda: session.gui_mode.value == "Select", 30, message="select mode")
     click_world(page, session, 67, 15)
-    wait_until(lambda: session.selected == 1 and session.view.shown["selected"] == 1, 10, message="the pillar selected")
+    wait_until(lambda: session.selected == 1 and session.view.shown["selected"] == 1, 30, message="the pillar selected")
     wait_for_layer(session)  # so that only the move changes the canvas below
     before = canvas_png(page)
     # Grab the handle's x arrow (it runs from the pillar's centre along +x) and pull it 10 m to the right.
     drag(page, world_to_screen(page, session, 67 + 5, 15, 0.05), world_to_screen(page, session, 67 + 15, 15, 0.05))
     moved = [[72.0, 8.0], [82.0, 8.0], [82.0, 22.0], [72.0, 22.0]]
-    wait_until(lambda: session.draft.obstacles[1]["polygon"] == moved, 10, message="the pillar moved by 10 m")
+    wait_until(lambda: session.draft.obstacles[1]["polygon"] == moved, 30, message="the pillar moved by 10 m")
     assert session.draft.dirty and session.view.shown["obstacles"] == 2
     page.wait_for_timeout(800)
     assert changed_fraction(before, canvas_png(page)) > 0.002, "the canvas did not show the move"
     page.screenshot(path=str(screenshots / "13-drag.png"))
     page.get_by_role("button", name="Save").click()
-    wait_until(lambda: client.get_environment(env_id)["revision"] == 3, 15, message="revision 3 in the API")
+    wait_until(lambda: client.get_environment(env_id)["revision"] == 3, 30, message="revision 3 in the API")
     stored = client.get_environment(env_id)["environment"]
     assert stored["obstacles"][1]["id"] == "pillar" and stored["obstacles"][1]["polygon"] == moved
     assert stored["obstacles"][0] == ROOM["obstacles"][0]
@@ -163,13 +163,13 @@ def test_drag_an_obstacle_with_its_handle_and_save(tab, client, screenshots):
 def test_present_mode_enlarges_labels_and_lines(tab, screenshots):
     page, session = tab
     view = session.view
-    wait_until(lambda: view.node("/map/start/label") is not None, 10, message="the start label")
+    wait_until(lambda: view.node("/map/start/label") is not None, 30, message="the start label")
     wait_for_layer(session)
     normal = {"label": view.node("/map/start/label").font_screen_scale, "bounds": view.node("/map/bounds").thickness,
               "outline": view.node("/map/start/outline").thickness}
     before = canvas_png(page)
     page.get_by_label("Present", exact=True).check()
-    wait_until(lambda: view.node("/map/start/label").font_screen_scale == pytest.approx(2 * normal["label"]), 10,
+    wait_until(lambda: view.node("/map/start/label").font_screen_scale == pytest.approx(2 * normal["label"]), 30,
                message="labels twice as large")
     assert view.node("/map/bounds").thickness == pytest.approx(2.5 * normal["bounds"])
     assert view.node("/map/start/outline").thickness == pytest.approx(2.5 * normal["outline"])
@@ -179,7 +179,7 @@ def test_present_mode_enlarges_labels_and_lines(tab, screenshots):
     assert changed_fraction(before, after) > 0.001, "the canvas did not change in present mode"
     page.screenshot(path=str(screenshots / "14-present.png"))
     page.get_by_label("Present", exact=True).uncheck()
-    wait_until(lambda: view.node("/map/start/label").font_screen_scale == pytest.approx(normal["label"]), 10,
+    wait_until(lambda: view.node("/map/start/label").font_screen_scale == pytest.approx(normal["label"]), 30,
                message="labels back to normal")
     assert view.node("/map/bounds").thickness == pytest.approx(normal["bounds"])
 
@@ -190,10 +190,10 @@ def test_delete_removes_the_environment(tab, client, screenshots):
     env_id = session.draft.env_id  # e2e-renamed
     page.get_by_role("button", name="Delete environment").click()
     with pytest.raises(ApiError) as missing:
-        wait_until(lambda: client.get_environment(env_id) and False, 15, 0.3, "the deletion")
+        wait_until(lambda: client.get_environment(env_id) and False, 30, 0.3, "the deletion")
     assert missing.value.status == 404
     _opened(session, lambda d: d.env_id != env_id, "another environment to open")
-    page.get_by_role("button", name="Open e2e-uploaded", exact=True).wait_for(timeout=15_000)
+    page.get_by_role("button", name="Open e2e-uploaded", exact=True).wait_for()
     assert page.get_by_role("button", name="Open e2e-renamed", exact=True).count() == 0
     assert env_id not in {item["id"] for item in client.list_environments(limit=500)["items"]}
     page.screenshot(path=str(screenshots / "15-delete.png"))

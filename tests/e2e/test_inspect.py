@@ -41,7 +41,7 @@ def tab(browser, workbench, inspected):
     known = set(workbench.sessions)
     page = open_page(browser, f"{workbench.url}/?env={inspected['id']}")
     session = session_of(workbench, known)
-    wait_until(lambda: session.draft is not None and session.draft.env_id == inspected["id"], 20,
+    wait_until(lambda: session.draft is not None and session.draft.env_id == inspected["id"], 30,
                message="the environment to open")
     open_tab(page, "C-space")
     wait_for_layer(session)
@@ -50,7 +50,7 @@ def tab(browser, workbench, inspected):
 
 
 def _last_job(session, before: set[str]) -> str:
-    return wait_until(lambda: next((job for job in session.job_updates if job not in before), None), 20,
+    return wait_until(lambda: next((job for job in session.job_updates if job not in before), None), 30,
                       message="the tab to follow a new job")
 
 
@@ -73,7 +73,7 @@ def test_build_cspace_is_a_job_whose_progress_the_page_follows(tab, client, insp
     page, session = tab
     for label, value in (("Resolution", "0.1"), ("θ steps", "72")):  # 72 x 600 x 1000 voxels: a job of a while
         set_number(page, label, value)
-    wait_until(lambda: session.gui_resolution.value == 0.1 and session.gui_theta_steps.value == 72, 10,
+    wait_until(lambda: session.gui_resolution.value == 0.1 and session.gui_theta_steps.value == 72, 30,
                message="the fine grid")
     job_id, updates = _build(page, session)  # a grid the API has not built yet: a cache miss
     job = client.job(job_id)
@@ -84,7 +84,7 @@ def test_build_cspace_is_a_job_whose_progress_the_page_follows(tab, client, insp
     # The page followed the running job: its progress and the worker's messages, before the end.
     running = [u for u in updates[:-1] if u["status"] == "running"]
     assert running and all(0.0 <= u["progress"] < 1.0 and u["message"] for u in running), updates
-    page.get_by_text(re.compile(r"C-space 72 × 600 × 1000 ready \(cache miss")).wait_for(timeout=10_000)
+    page.get_by_text(re.compile(r"C-space 72 × 600 × 1000 ready \(cache miss")).wait_for()
     assert session.gui_layer.max == 71
     wait_until(lambda: session.view.shown["layer"] == 0 and session.view.shown.get("layer_cells")
                and session.layer["shape"] == [600, 1000], 30, message="layer 0 of the built grid")
@@ -92,11 +92,11 @@ def test_build_cspace_is_a_job_whose_progress_the_page_follows(tab, client, insp
 
     for label, value in (("Resolution", "2"), ("θ steps", "24")):  # back to the file's grid, built when the page opened
         set_number(page, label, value)
-    wait_until(lambda: session.gui_resolution.value == 2 and session.gui_theta_steps.value == 24, 10,
+    wait_until(lambda: session.gui_resolution.value == 2 and session.gui_theta_steps.value == 24, 30,
                message="the file's grid")
     job_id, updates = _build(page, session)
     assert client.result(job_id)["cache"] == "hit"
-    page.get_by_text(re.compile(r"C-space 24 × 30 × 50 ready \(cache hit")).wait_for(timeout=10_000)
+    page.get_by_text(re.compile(r"C-space 24 × 30 × 50 ready \(cache hit")).wait_for()
     assert session.gui_layer.max == 23
     wait_until(lambda: session.layer is not None and session.layer["shape"] == [30, 50], 30,
                message="layer 0 of the file's grid")
@@ -124,12 +124,12 @@ def test_a_failed_cspace_build_shows_the_api_error(strict_api, browser, screensh
         page = open_page(browser, f"{bench.url}/?env={env['id']}")
         try:
             session = session_of(bench)
-            wait_until(lambda: session.draft is not None and session.draft.env_id == env["id"], 20,
+            wait_until(lambda: session.draft is not None and session.draft.env_id == env["id"], 30,
                        message="the environment to open")
             open_tab(page, "C-space")
             for label, value in (("Resolution", "0.1"), ("θ steps", "72")):  # 72 x 600 x 1000 voxels
                 set_number(page, label, value)
-            wait_until(lambda: session.gui_resolution.value == 0.1 and session.gui_theta_steps.value == 72, 10,
+            wait_until(lambda: session.gui_resolution.value == 0.1 and session.gui_theta_steps.value == 72, 30,
                        message="the fine grid")
             before = set(session.job_updates)
             page.get_by_role("button", name="Build C-space").click()
@@ -137,7 +137,7 @@ def test_a_failed_cspace_build_shows_the_api_error(strict_api, browser, screensh
             _ended(session, job_id, "failed")
             job = strict.job(job_id)
             assert job["status"] == "failed" and job["error"]["code"] == "timeout"
-            page.get_by_text("C-space build failed").first.wait_for(timeout=10_000)
+            page.get_by_text("C-space build failed").first.wait_for()
             page.get_by_text(re.compile(r"C-space build \(job .*\) failed: the job ran over its time limit")).wait_for()
             page.wait_for_timeout(700)
             page.screenshot(path=str(screenshots / "21-cspace-build-failed.png"))
@@ -167,9 +167,9 @@ def test_wavefront_colours_the_current_layer(tab, client, inspected, screenshots
     wait_until(lambda: session.view.shown["wavefront_layer"] == 6, 30, message="the wavefront of layer 6")
     assert session.view.shown["wavefront_reachable"] == reachable(6)
     page.get_by_label("Wavefront of the goal", exact=True).uncheck()
-    wait_until(lambda: not session.view.shown["wavefront"], 20, message="the wavefront hidden")
+    wait_until(lambda: not session.view.shown["wavefront"], 30, message="the wavefront hidden")
     set_slider(page, "θ layer", 0)
-    wait_until(lambda: session.view.shown["layer"] == 0, 20, message="layer 0")
+    wait_until(lambda: session.view.shown["layer"] == 0, 30, message="layer 0")
 
 
 def test_voxel_stack_toggles_the_3d_view(tab, client, inspected, screenshots):
@@ -187,7 +187,7 @@ def test_voxel_stack_toggles_the_3d_view(tab, client, inspected, screenshots):
     assert changed_fraction(flat, stacked) > 0.05, "the canvas did not show the stack"
     stacked.save(screenshots / "23-voxel-stack.png")
     page.get_by_label("3-D voxel stack", exact=True).uncheck()
-    wait_until(lambda: not session.view.shown["stack_visible"], 10, message="the stack hidden")
+    wait_until(lambda: not session.view.shown["stack_visible"], 30, message="the stack hidden")
     wait_for_camera(session, (50, 30, 0))
 
 
@@ -203,7 +203,7 @@ def planned(tab, client):
     page.get_by_role("button", name="Plan").click()
     job_id = _last_job(session, before)
     _ended(session, job_id, "succeeded", timeout=120)
-    wait_until(lambda: session.result is not None, 20, message="the plan result")
+    wait_until(lambda: session.result is not None, 30, message="the plan result")
     page.locator("table").filter(has_text="verified").wait_for()
     return {entry["planner"]: entry for entry in client.result(job_id)["results"]}
 
@@ -213,14 +213,14 @@ def test_animation_moves_the_box_along_the_path(tab, planned, screenshots):
     path = planned["astar_rr"]["path"]
     page.get_by_text("Animate", exact=True).click()
     choose(page, "Path", "astar_rr")
-    wait_until(lambda: session.gui_anim_planner.value == "astar_rr", 10, message="the astar_rr path")
-    wait_until(lambda: session.view.shown.get("anim_pose") is not None, 10, message="the box on the path")
+    wait_until(lambda: session.gui_anim_planner.value == "astar_rr", 30, message="the astar_rr path")
+    wait_until(lambda: session.view.shown.get("anim_pose") is not None, 30, message="the box on the path")
     assert session.view.shown["anim_pose"] == pytest.approx(list(geo.interpolate(path, 0.0)))
     page.wait_for_timeout(600)
     at_start = canvas_png(page)
     set_slider(page, "Time", 0.5)
     middle = list(geo.interpolate(path, 0.5))
-    wait_until(lambda: session.view.shown["anim_pose"] == pytest.approx(middle), 10, message="the box half-way")
+    wait_until(lambda: session.view.shown["anim_pose"] == pytest.approx(middle), 30, message="the box half-way")
     assert np.hypot(middle[0] - path[0][0], middle[1] - path[0][1]) > 10
     page.wait_for_timeout(600)
     half_way = canvas_png(page)
@@ -228,9 +228,9 @@ def test_animation_moves_the_box_along_the_path(tab, planned, screenshots):
     half_way.save(screenshots / "24-animate.png")
     page.get_by_label("Play path", exact=True).check()
     first = list(session.view.shown["anim_pose"])
-    wait_until(lambda: session.view.shown["anim_pose"] != first, 10, message="the box to move by itself")
+    wait_until(lambda: session.view.shown["anim_pose"] != first, 30, message="the box to move by itself")
     page.get_by_label("Play path", exact=True).uncheck()
-    wait_until(lambda: not session._playing_path, 5, message="the animation to stop")
+    wait_until(lambda: not session._playing_path, 30, message="the animation to stop")
     page.wait_for_timeout(300)
     stopped = list(session.view.shown["anim_pose"])
     page.wait_for_timeout(500)
@@ -245,12 +245,12 @@ def test_search_replay_draws_the_expansion_on_the_current_layer(tab, planned, sc
     assert on_layer > 0 and session.gui_layer.value == 0
     page.get_by_text("Search replay", exact=True).click()
     choose(page, "Replay planner", "astar_rr")
-    wait_until(lambda: session.gui_replay_planner.value == "astar_rr", 10, message="astar_rr to replay")
+    wait_until(lambda: session.gui_replay_planner.value == "astar_rr", 30, message="astar_rr to replay")
     page.wait_for_timeout(500)
     before = canvas_png(page)
     page.get_by_role("button", name="Replay search").click()
-    wait_until(lambda: 0 < session.view.shown.get("replay_cells", 0) < on_layer, 10, message="the replay under way")
-    wait_until(lambda: session.view.shown["replay_cells"] == on_layer, 20, message="every expansion on layer 0")
+    wait_until(lambda: 0 < session.view.shown.get("replay_cells", 0) < on_layer, 30, message="the replay under way")
+    wait_until(lambda: session.view.shown["replay_cells"] == on_layer, 30, message="every expansion on layer 0")
     page.get_by_text(f"astar_rr: {on_layer} of {on_layer} expansions on layer 0 ({len(expansion)} in all)").wait_for()
     page.wait_for_timeout(600)
     replayed = canvas_png(page)
@@ -262,7 +262,7 @@ def test_benchmark_panel_shows_tables_and_box_plots(tab, client, inspected, scre
     page, session = tab
     page.get_by_text("Benchmark", exact=True).click()
     set_number(page, "Queries", "2")
-    wait_until(lambda: session.gui_bench_queries.value == 2, 10, message="two queries")
+    wait_until(lambda: session.gui_bench_queries.value == 2, 30, message="two queries")
     before = set(session.job_updates)
     page.get_by_role("button", name="Run benchmark").click()
     job_id = _last_job(session, before)
@@ -272,7 +272,7 @@ def test_benchmark_panel_shows_tables_and_box_plots(tab, client, inspected, scre
     report = client.result(job_id)
     planners = list(report["tables"]["reconfigurations"])
     assert len(planners) >= 3
-    page.get_by_text("Table 1 — reconfigurations").wait_for(timeout=20_000)
+    page.get_by_text("Table 1 — reconfigurations").wait_for()
     page.get_by_text("Table 2 — time (ms)").wait_for()
     tables = page.locator("table").filter(has_text="std")
     assert tables.count() == 2
@@ -282,9 +282,9 @@ def test_benchmark_panel_shows_tables_and_box_plots(tab, client, inspected, scre
         row = tables.first.locator("tr", has=page.get_by_role("cell", name=planner, exact=True)).inner_text()
         assert f"{mean:.4g}" in row
     chart = page.locator(".js-plotly-plot").filter(has_text="reconfigurations").last
-    chart.wait_for(timeout=20_000)
+    chart.wait_for()
     boxes = chart.locator("g.trace.boxes")
-    wait_until(lambda: boxes.count() == 2 * len(planners), 20, message="one box per planner and metric")
+    wait_until(lambda: boxes.count() == 2 * len(planners), 30, message="one box per planner and metric")
     chart.scroll_into_view_if_needed()
     page.wait_for_timeout(500)
     page.screenshot(path=str(screenshots / "26-benchmark.png"))
