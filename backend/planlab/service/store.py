@@ -126,12 +126,18 @@ class Store:
             session.add(row)
         return environment_json(row)
 
+    @staticmethod
+    def _row(session, model, row_id: str, *, with_for_update: bool = False):
+        """The row, or NotFound naming the kind of thing and its id field."""
+        row = session.get(model, row_id, with_for_update=with_for_update)
+        if row is None:
+            what, field = ("environment", "environment_id") if model is EnvironmentRow else ("job", "job_id")
+            raise NotFound(f"no {what} {row_id!r}", field)
+        return row
+
     def get_environment(self, env_id: str) -> dict:
         with self.session() as session:
-            row = session.get(EnvironmentRow, env_id)
-            if row is None:
-                raise NotFound(f"no environment {env_id!r}", "environment_id")
-            return environment_json(row)
+            return environment_json(self._row(session, EnvironmentRow, env_id))
 
     def list_environments(self, offset: int = 0, limit: int = 50) -> tuple[list[dict], int]:
         with self.session() as session:
@@ -147,9 +153,7 @@ class Store:
 
     def update_environment(self, env_id: str, document: dict, if_match: int | None = None) -> dict:
         with self.session() as session, session.begin():
-            row = session.get(EnvironmentRow, env_id, with_for_update=True)
-            if row is None:
-                raise NotFound(f"no environment {env_id!r}", "environment_id")
+            row = self._row(session, EnvironmentRow, env_id, with_for_update=True)
             if if_match is not None and if_match != row.revision:
                 raise Conflict(f"environment {env_id!r} is at revision {row.revision}, not {if_match}", "If-Match")
             # Compare-and-set on the revision: two concurrent writers cannot both win.
@@ -165,10 +169,7 @@ class Store:
 
     def delete_environment(self, env_id: str) -> None:
         with self.session() as session, session.begin():
-            row = session.get(EnvironmentRow, env_id)
-            if row is None:
-                raise NotFound(f"no environment {env_id!r}", "environment_id")
-            session.delete(row)
+            session.delete(self._row(session, EnvironmentRow, env_id))
 
     # -- jobs -----------------------------------------------------------------
 
@@ -183,17 +184,11 @@ class Store:
 
     def get_job(self, job_id: str) -> dict:
         with self.session() as session:
-            row = session.get(JobRow, job_id)
-            if row is None:
-                raise NotFound(f"no job {job_id!r}", "job_id")
-            return job_json(row)
+            return job_json(self._row(session, JobRow, job_id))
 
     def job_request(self, job_id: str) -> dict:
         with self.session() as session:
-            row = session.get(JobRow, job_id)
-            if row is None:
-                raise NotFound(f"no job {job_id!r}", "job_id")
-            return row.request
+            return self._row(session, JobRow, job_id).request
 
     def list_jobs(self, status: str | None = None, environment_id: str | None = None,
                   offset: int = 0, limit: int = 100) -> tuple[list[dict], int]:
