@@ -206,7 +206,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("plan", help="plan one query with one or more planners")
     p.add_argument("environment")
-    p.add_argument("--planner", action="append", help="planner id (repeat, or comma-separate); 'all' for the paper's seven")
+    p.add_argument("--planner", action="extend", nargs="+",
+                   help="planner ids (several after one flag, repeated, or comma-separated); 'all' for the paper's seven")
     grid_options(p)
     p.add_argument("--start", type=_configuration, help="X,Y,THETA (degrees); default the file's")
     p.add_argument("--goal", type=_configuration, help="X,Y,THETA (degrees); default the file's")
@@ -226,7 +227,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("environments", nargs="*", help="environment files or folders (default environments/)")
     p.add_argument("--queries", type=int, default=20, help="random queries per environment and resolution")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--resolution", type=float, action="append", help="repeat for several (default 1.0 and 0.5)")
+    p.add_argument("--resolution", type=float, action="extend", nargs="+",
+                   help="one or more resolutions, after one flag or repeated (default 1.0 and 0.5)")
     p.add_argument("--theta-steps", type=int, default=72)
     p.add_argument("--out", help="folder for bench.json, rows.csv and tables.csv")
     p.add_argument("--json", action="store_true")

@@ -36,11 +36,11 @@ def test_plan_json_document_shape():
 
 def test_plan_with_repeated_planners_start_goal_seed_and_png(tmp_path):
     png = tmp_path / "paths.png"
-    proc = planlab("plan", ENV / "d-symmetric-corridors.json", "--planner", "rg", "--planner", "wrn,tcmr",
+    proc = planlab("plan", ENV / "d-symmetric-corridors.json", "--planner", "rg", "--planner", "wrn,tcmr", "astar_c",
                    "--resolution", "2", "--theta-steps", "24", "--start", "6,6,0", "--goal=94,94,0", "--seed", "4",
                    "--json", "--png", png, check=0)
     doc = json.loads(proc.stdout)
-    assert [r["planner"] for r in doc["results"]] == ["rg", "wrn", "tcmr"]
+    assert [r["planner"] for r in doc["results"]] == ["rg", "wrn", "tcmr", "astar_c"]
     assert doc["grid"]["shape"] == [24, 50, 50]
     assert png.stat().st_size > 10_000 and png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
@@ -81,7 +81,7 @@ def test_cspace_layer_png(tmp_path):
 
 def test_bench_json_shape_and_files(tmp_path):
     proc = planlab("bench", ENV / "survey-square.json", ENV / "d-symmetric-corridors.json", "--queries", "2",
-                   "--resolution", "4", "--resolution", "2", "--theta-steps", "12", "--out", tmp_path, "--json", "--quiet",
+                   "--resolution", "4", "2", "--theta-steps", "12", "--out", tmp_path, "--json", "--quiet",
                    check=0)
     doc = json.loads(proc.stdout)
     assert set(doc["tables"]) == {"reconfigurations", "time_ms", "length"}
