@@ -24,14 +24,9 @@ from pathlib import Path
 
 import httpx
 
-ENV = {
-    "name": "load",
-    "bounds": [0, 0, 20, 20],
-    "obstacles": [{"id": "pillar", "polygon": [[8, 8], [12, 8], [12, 12], [8, 12]]}],
-    "robot": {"kind": "polygon", "footprint": [[-1, -0.5], [1, -0.5], [1, 0.5], [-1, 0.5]], "margin": 0.2},
-    "start": [2, 2, 0],
-    "goal": [18, 18, 90],
-}
+from planlab.bench import SMALL_ENVIRONMENT
+
+ENV = {**SMALL_ENVIRONMENT, "name": "load"}
 POLL_S = 0.2  # as planlab.client.Client.wait polls
 PLANNERS = ["wrn", "wpn", "astar_c", "astar_rr", "tcmr", "tclv", "rg"]
 

@@ -242,20 +242,26 @@ def format_tables(summary: dict) -> str:
     return "\n".join(lines)
 
 
+#: A small map that every planner solves in milliseconds (a polygon robot, one pillar):
+#: the warm-up's, the API tests' and the load script's.
+SMALL_ENVIRONMENT = {
+    "name": "small",
+    "bounds": [0, 0, 20, 20],
+    "obstacles": [{"id": "pillar", "polygon": [[8, 8], [12, 8], [12, 12], [8, 12]]}],
+    "robot": {"kind": "polygon", "footprint": [[-1, -0.5], [1, -0.5], [1, 0.5], [-1, 0.5]], "margin": 0.2},
+    "start": [2, 2, 0],
+    "goal": [18, 18, 90],
+}
+
+
 def warm_up() -> None:
     """Compile (or load from the cache) every kernel on a tiny problem, so timings exclude it."""
-    env = parse_environment({
-        "bounds": [0, 0, 10, 10],
-        "obstacles": [{"polygon": [[4, 4], [6, 4], [6, 6], [4, 6]]}],
-        "robot": {"kind": "polygon", "footprint": [[-1, -0.5], [1, -0.5], [1, 0.5], [-1, 0.5]], "margin": 0.1},
-        "start": [1.5, 1.5, 0], "goal": [8.5, 8.5, 0],
-    })
-    space = cspace_module.build(env, make_grid(env, 0.5, 8), stats=True)
-    cspace_module.build(env, make_grid(env, 0.5, 8), "paper")
     from .core.problem import make_problem
 
+    env = parse_environment(SMALL_ENVIRONMENT)
+    space = cspace_module.build(env, make_grid(env, 1.0, 8), stats=True)
+    cspace_module.build(env, make_grid(env, 1.0, 8), "paper", progress=lambda fraction, message: None)
     problem = make_problem(env, space)
     verifier = PathVerifier(env)
     for planner_id in BOX_PUSHING:
         plan_and_verify(planner_id, problem, space, get_planner(planner_id).parse_params({}), verifier)
-

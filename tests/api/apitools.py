@@ -12,19 +12,13 @@ import time
 from pathlib import Path
 
 import httpx
+from planlab.bench import SMALL_ENVIRONMENT
 from planlab.client import Client
 
 ROOT = Path(__file__).resolve().parents[2]
 
 #: A small map that every planner solves in milliseconds (polygon robot, one pillar).
-SMALL_ENV = {
-    "name": "api-small",
-    "bounds": [0, 0, 20, 20],
-    "obstacles": [{"id": "pillar", "polygon": [[8, 8], [12, 8], [12, 12], [8, 12]]}],
-    "robot": {"kind": "polygon", "footprint": [[-1, -0.5], [1, -0.5], [1, 0.5], [-1, 0.5]], "margin": 0.2},
-    "start": [2, 2, 0],
-    "goal": [18, 18, 90],
-}
+SMALL_ENV = {**SMALL_ENVIRONMENT, "name": "api-small"}
 SMALL_GRID = {"resolution": 0.5, "theta_steps": 36}
 #: A grid where one query takes a fraction of a second: many of them make a job that runs for seconds.
 SLOW_GRID = {"resolution": 0.1, "theta_steps": 72}

@@ -4,20 +4,14 @@ from __future__ import annotations
 
 import pytest
 
+from planlab.bench import SMALL_ENVIRONMENT
 from planlab.planners import PLANNERS
 from planlab.service import Service, Settings
 from planlab.service.executors.dask_executor import DaskExecutor
 
 distributed = pytest.importorskip("distributed")
 
-ENV = {
-    "name": "dask-small",
-    "bounds": [0, 0, 20, 20],
-    "obstacles": [{"id": "pillar", "polygon": [[8, 8], [12, 8], [12, 12], [8, 12]]}],
-    "robot": {"kind": "polygon", "footprint": [[-1, -0.5], [1, -0.5], [1, 0.5], [-1, 0.5]], "margin": 0.2},
-    "start": [2, 2, 0],
-    "goal": [18, 18, 90],
-}
+ENV = {**SMALL_ENVIRONMENT, "name": "dask-small"}
 
 
 @pytest.fixture(scope="module")

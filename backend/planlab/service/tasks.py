@@ -132,20 +132,11 @@ TASKS: dict[str, Callable[[dict, Progress], dict]] = {
 }
 
 
-WARM_UP_ENVIRONMENT = {
-    "name": "warm-up",
-    "bounds": [0, 0, 4, 4],
-    "robot": {"kind": "polygon", "footprint": [[-0.2, -0.1], [0.2, -0.1], [0.2, 0.1], [-0.2, 0.1]]},
-    "start": [0.5, 0.5, 0],
-    "goal": [3.5, 3.5, 0],
-}
-
-
 def warm_up() -> None:
     """Plan a tiny map with every planner, so that the compiled kernels are loaded before a real job."""
-    from ..pipeline import run_plan
+    from ..bench import warm_up as load_kernels
 
-    run_plan(parse_environment(WARM_UP_ENVIRONMENT), ["all"], resolution=1.0, theta_steps=4)
+    load_kernels()
 
 
 def run(name: str, payload: dict, progress: Progress) -> dict:
