@@ -5,6 +5,7 @@ from __future__ import annotations
 from collections import deque
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -34,16 +35,6 @@ def random_bits(rng, nt, ny, nx, density):
     bits |= (extra[0] * kernels.EDGE_X) | (extra[1] * kernels.EDGE_Y) | (extra[2] * kernels.EDGE_T)
     kernels.close_edges(bits)
     return bits.reshape(-1)
-
-
-@settings(max_examples=60, deadline=None)
-@given(st.integers(1, 5), st.integers(1, 7), st.integers(1, 7), st.floats(0, 0.5), st.integers(0, 2**32 - 1))
-def test_wavefront_equals_breadth_first_search(nt, ny, nx, density, seed):
-    rng = np.random.default_rng(seed)
-    bits = random_bits(rng, nt, ny, nx, density)
-    goal = int(rng.integers(bits.size))
-    ours = kernels.wavefront(bits, goal, nt, ny, nx)
-    assert np.array_equal(ours, python_bfs(bits, goal, nt, ny, nx))
 
 
 def test_theta_wraps_and_unreachable_is_minus_one():
@@ -81,10 +72,14 @@ def python_link_distance(bits, goal, nt, ny, nx):
     return links
 
 
+@pytest.mark.parametrize("kernel, reference", [
+    (kernels.wavefront, python_bfs),
+    (kernels.link_distance, python_link_distance),
+], ids=["wavefront", "link_distance"])
 @settings(max_examples=60, deadline=None)
 @given(st.integers(1, 5), st.integers(1, 7), st.integers(1, 7), st.floats(0, 0.5), st.integers(0, 2**32 - 1))
-def test_link_distance_equals_a_plain_search_over_straight_runs(nt, ny, nx, density, seed):
+def test_compiled_searches_equal_plain_python_searches(kernel, reference, nt, ny, nx, density, seed):
     rng = np.random.default_rng(seed)
     bits = random_bits(rng, nt, ny, nx, density)
     goal = int(rng.integers(bits.size))
-    assert np.array_equal(kernels.link_distance(bits, goal, nt, ny, nx), python_link_distance(bits, goal, nt, ny, nx))
+    assert np.array_equal(kernel(bits, goal, nt, ny, nx), reference(bits, goal, nt, ny, nx))

@@ -142,11 +142,6 @@ def footprint_radius(robot) -> float:
     return float(np.hypot(ring[:, 0], ring[:, 1]).max())
 
 
-def rotation_matrix(theta_rad: float) -> np.ndarray:
-    c, s = math.cos(theta_rad), math.sin(theta_rad)
-    return np.array([[c, -s], [s, c]])
-
-
 # --------------------------------------------------------------------------- exact shapes
 
 

@@ -329,27 +329,38 @@ def close_edges(bits):
 
 
 @njit(cache=True, inline="always")
+def _ray_next(w, d, coordinate, bits, nt, nx, plane):
+    """One step of a straight ray: the next voxel along ``d`` over a free edge, or -1.
+
+    ``coordinate`` is w's index along the ray's axis (i, j or k), tracked by the caller
+    so that no division is needed.
+    """
+    if d == 0:
+        return w + 1 if not (bits[w] & EDGE_X) else -1
+    if d == 1:
+        return w - 1 if coordinate > 0 and not (bits[w - 1] & EDGE_X) else -1
+    if d == 2:
+        return w + nx if not (bits[w] & EDGE_Y) else -1
+    if d == 3:
+        return w - nx if coordinate > 0 and not (bits[w - nx] & EDGE_Y) else -1
+    if d == 4:
+        if bits[w] & EDGE_T:
+            return -1
+        return w + plane if coordinate + 1 < nt else w - coordinate * plane
+    down = w - plane if coordinate > 0 else w + (nt - 1) * plane
+    return down if not (bits[down] & EDGE_T) else -1
+
+
+@njit(cache=True, inline="always")
 def step(flat, bits, d, nt, ny, nx):
     """The neighbour of voxel ``flat`` in direction ``d`` over a free edge, or -1."""
-    plane = ny * nx
-    i = flat % nx
-    j = (flat // nx) % ny
-    k = flat // plane
-    if d == 0:
-        return flat + 1 if not (bits[flat] & EDGE_X) else -1
-    if d == 1:
-        return flat - 1 if i > 0 and not (bits[flat - 1] & EDGE_X) else -1
-    if d == 2:
-        return flat + nx if not (bits[flat] & EDGE_Y) else -1
-    if d == 3:
-        return flat - nx if j > 0 and not (bits[flat - nx] & EDGE_Y) else -1
-    if d == 4:
-        if bits[flat] & EDGE_T:
-            return -1
-        return flat + plane if k + 1 < nt else flat - k * plane
-    km = k - 1 if k > 0 else nt - 1
-    other = flat + (km - k) * plane
-    return other if not (bits[other] & EDGE_T) else -1
+    if d < 2:
+        coordinate = flat % nx
+    elif d < 4:
+        coordinate = (flat // nx) % ny
+    else:
+        coordinate = flat // (ny * nx)
+    return _ray_next(flat, d, coordinate, bits, nt, nx, ny * nx)
 
 
 @njit(cache=True, inline="always")
@@ -726,29 +737,6 @@ def astar_distance(bits, start, goal, nt, ny, nx, w_move, w_turn, record):
         path[idx] = v
         v = came[v] if idx > 0 else v
     return path, g[goal], expanded, order[: min(expanded, record)]
-
-
-@njit(cache=True, inline="always")
-def _ray_next(w, d, coordinate, bits, nt, nx, plane):
-    """One step of a straight ray: the next voxel along ``d`` over a free edge, or -1.
-
-    ``coordinate`` is w's index along the ray's axis (i, j or k), tracked by the caller
-    so that no division is needed.
-    """
-    if d == 0:
-        return w + 1 if not (bits[w] & EDGE_X) else -1
-    if d == 1:
-        return w - 1 if coordinate > 0 and not (bits[w - 1] & EDGE_X) else -1
-    if d == 2:
-        return w + nx if not (bits[w] & EDGE_Y) else -1
-    if d == 3:
-        return w - nx if coordinate > 0 and not (bits[w - nx] & EDGE_Y) else -1
-    if d == 4:
-        if bits[w] & EDGE_T:
-            return -1
-        return w + plane if coordinate + 1 < nt else w - coordinate * plane
-    down = w - plane if coordinate > 0 else w + (nt - 1) * plane
-    return down if not (bits[down] & EDGE_T) else -1
 
 
 @njit(cache=True)
