@@ -85,6 +85,18 @@ def test_progress_reaches_memory_at_once_and_the_store_at_most_every_interval(se
     assert [item["progress"] for item in listed if item["id"] == job["id"]] == [0.75]
 
 
+def test_the_first_progress_report_reaches_the_store_whatever_the_clock_origin(service, monkeypatch):
+    # A machine booted seconds ago: time.monotonic() is small (regression: the first
+    # report was held back while uptime was under the write interval).
+    monkeypatch.setattr(service_app, "PROGRESS_WRITE_INTERVAL_S", 3600.0)
+    monkeypatch.setattr(service_app.time, "monotonic", lambda: 5.0)
+    job = _submit(service)
+    service.started(job["id"])
+    service.progress(job["id"], 0, 0.25, "first")
+    stored = service.store.get_job(job["id"])
+    assert (stored["progress"], stored["message"]) == (0.25, "first")
+
+
 def test_ended_jobs_are_served_without_the_store(service, monkeypatch):
     job = _submit(service)
     service.started(job["id"])

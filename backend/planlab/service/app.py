@@ -83,7 +83,9 @@ class _Active:
     submitted: float = field(default_factory=time.monotonic)
     started: float | None = None
     outputs: dict[int, dict] = field(default_factory=dict)
-    last_write: float = 0.0
+    #: When progress was last written to the store (``time.monotonic()``); None until the
+    #: first report, which always goes through: a monotonic clock's origin is arbitrary.
+    last_write: float | None = None
     done: threading.Event = field(default_factory=threading.Event)
 
 
@@ -195,7 +197,9 @@ class Service:
         queries: list[dict] | None = None,
         params: dict | None = None,
         mode: str = "exact",
+        sync: bool = False,
     ) -> dict:
+        """Validate and submit a planning job; ``sync``: a caller will :meth:`await_result` it."""
         if (environment_id is None) == (environment is None):
             raise ServiceError("give exactly one of environment_id and environment", "environment", "invalid_input")
         if queries and len(queries) > self.settings.max_queries:
@@ -217,7 +221,7 @@ class Service:
             "max_voxels": self.settings.max_voxels,
         }
         self._validate_plan(env, request)
-        return self._submit("plan", request, environment_id, revision)
+        return self._submit("plan", request, environment_id, revision, sync=sync)
 
     def _validate_plan(self, env: Environment, request: dict) -> None:
         queries = [(q["start"], q["goal"]) for q in request["queries"]] if request["queries"] else None
@@ -325,6 +329,22 @@ class Service:
             self._forget(job_id)
         return self.get_job(job_id)
 
+    def await_result(self, job_id: str, timeout: float) -> tuple[dict, dict | None]:
+        """Wait up to ``timeout`` s for a job submitted with ``sync``; ``(job, document)``.
+
+        The document is handed over from memory (no store read) when the job succeeded in
+        time, else None; after the wait the job is an ordinary one, followed as any other.
+        """
+        job = self.wait(job_id, timeout)
+        with self._lock:
+            active = self._active.get(job_id)
+            if active is not None:
+                active.sync = False  # nobody takes its output any more
+            output = self._sync_outputs.pop(job_id, None)
+        if job["status"] != "succeeded":
+            return job, None
+        return job, output if output is not None else self.store.result(job_id)
+
     def wait(self, job_id: str, timeout: float) -> dict:
         with self._lock:
             active = self._active.get(job_id)
@@ -431,7 +451,7 @@ class Service:
         self._show(job_id, ("running",), values)
         moment = time.monotonic()
         with self._lock:
-            due = moment - active.last_write >= PROGRESS_WRITE_INTERVAL_S
+            due = active.last_write is None or moment - active.last_write >= PROGRESS_WRITE_INTERVAL_S
             if due:
                 active.last_write = moment
         if due:
@@ -470,6 +490,9 @@ class Service:
         if done < active.tasks:
             self._report(job_id, active, done / active.tasks, f"{done} of {active.tasks} tasks done")
             return
+        with self._lock:  # a waiting request takes the output from memory (see await_result)
+            if active.sync:
+                self._sync_outputs[job_id] = active.outputs[0]
         try:
             document, message = self._document(job_id, active)
         except Exception as error:  # a bug in summarising: the job fails, the service stays up
@@ -496,9 +519,6 @@ class Service:
 
             return bench.summarise(outputs), f"done: {len(outputs)} tasks"
         output = outputs[0]
-        if active.sync:
-            with self._lock:
-                self._sync_outputs[job_id] = output
         if "summary" in output:
             if "blob" in output:  # a worker with a cache of its own (Dask): keep a copy in ours
                 self.cache.put_blob(output["summary"]["key"], output["blob"])
