@@ -32,14 +32,13 @@ from planlab.client import ApiError
 
 from . import _geometry as geo
 from ._api import ApiLink, is_unreachable
+from ._compare import DEFAULT_PLANNERS, format_value as _format, metrics_chart, metrics_table
 from ._draft import Draft, footprint_size, new_environment
 from ._scene import PLANNER_COLOURS, SceneView
 
 log = logging.getLogger(__name__)
 
 MODES = ("Select", "Draw obstacle", "Place start", "Place goal")
-METRIC_COLUMNS = (("reconfigurations", "reconf."), ("length", "length"), ("rotation_deg", "rotation °"),
-                  ("time_ms", "time ms"), ("expanded", "expanded"))
 GALLERY_SIZE = 24
 #: How many expanded voxels a planner that supports it records for the search replay.
 REPLAY_RECORD = 200_000
@@ -66,14 +65,6 @@ def _guarded(method):
         return None
 
     return wrapper
-
-
-def _format(value) -> str:
-    if value is None:
-        return "–"
-    if isinstance(value, float):
-        return f"{value:.4g}" if abs(value) < 1e4 else f"{value:.0f}"
-    return str(value)
 
 
 class Session:
@@ -110,6 +101,8 @@ class Session:
         self._reconnecting_note = None
         self._gallery_handles: list = []
         self._planner_boxes: dict[str, viser.GuiCheckboxHandle] = {}
+        #: The tab's choice of planners (id -> checked), kept when the planner list is rebuilt.
+        self.planner_choice: dict[str, bool] = {planner_id: True for planner_id in DEFAULT_PLANNERS}
         self._param_inputs: dict[str, dict[str, object]] = {}
         self._param_handles: list = []
         self._visibility_boxes: dict[str, viser.GuiCheckboxHandle] = {}
@@ -364,7 +357,10 @@ class Session:
             with self.gui_planner_folder:
                 for planner in planners:
                     hint = f"{planner.get('title', '')} — {planner.get('paper', '')} {planner.get('section', '')}".strip()
-                    self._planner_boxes[planner["id"]] = gui.add_checkbox(planner["id"], False, hint=hint)
+                    box = gui.add_checkbox(planner["id"], self.planner_choice.get(planner["id"], False), hint=hint)
+                    box.on_update(lambda _, planner_id=planner["id"], box=box: self.planner_choice.__setitem__(
+                        planner_id, bool(box.value)))
+                    self._planner_boxes[planner["id"]] = box
             with self.gui_params_folder:
                 for planner in planners:
                     properties = (planner.get("params_schema") or {}).get("properties") or {}
@@ -894,7 +890,9 @@ class Session:
     def _submit_plan(self) -> None:
         planners = self._checked_planners()
         if not planners:
-            self.notify("Plan", "Check at least one planner.", color="yellow", seconds=4.0)
+            why = "No planner is checked: check at least one in Planners above, then press Plan."
+            self.gui_job_status.content = why
+            self.notify("Nothing to plan", why, color="yellow", seconds=8.0)
             return
         with self.lock:
             if self.draft is None:
@@ -1002,15 +1000,7 @@ class Session:
         """Metrics table, bar chart, show/hide boxes, paths, animation and replay choices."""
         results = self.result["results"]
         self._clear_results()
-        rows = ["| planner | found | verified | " + " | ".join(label for _, label in METRIC_COLUMNS) + " |",
-                "|---|---|---|" + "---|" * len(METRIC_COLUMNS)]
-        for entry in results:
-            metrics = entry.get("metrics") or {}
-            query = f" (q{entry['query']})" if entry.get("query") not in (None, 0) else ""
-            found = "yes" if entry.get("found") else f"no: {entry.get('reason') or ''}"
-            verified = "✓" if entry.get("verified") else "✗ no"
-            rows.append(f"| {entry['planner']}{query} | {found} | {verified} | "
-                        + " | ".join(_format(metrics.get(key)) for key, _ in METRIC_COLUMNS) + " |")
+        rows = [metrics_table(results, self._colours())]
         timings = self.result.get("timings_ms") or {}
         cache = self.result.get("cache")
         footer = f"\n\nC-space {_format(timings.get('cspace'))} ms, wavefront {_format(timings.get('wavefront'))} ms"
@@ -1024,7 +1014,7 @@ class Session:
                 box = self.client.gui.add_checkbox(f"show {planner}", True)
                 box.on_update(lambda _: self._redraw_paths())
                 self._visibility_boxes[planner] = box
-        self.gui_chart.figure = _metrics_chart(results, self._colours())
+        self.gui_chart.figure = metrics_chart(results, self._colours())
         self.gui_chart.visible = True
         with_path = [entry["planner"] for entry in results if entry.get("path")] or ["–"]
         self.gui_anim_planner.options = with_path
@@ -1165,19 +1155,6 @@ def _default_resolution(width: float, height: float) -> float:
         if raw <= factor * 10 ** exponent:
             return float(factor * 10 ** exponent)
     return raw
-
-
-def _metrics_chart(results: list[dict], colours: dict[str, tuple]) -> go.Figure:
-    shown = [("reconfigurations", "reconfigurations"), ("length", "length"), ("time_ms", "time (ms)")]
-    figure = make_subplots(rows=1, cols=len(shown), subplot_titles=[title for _, title in shown])
-    names = [entry["planner"] + (f" q{entry['query']}" if entry.get("query") else "") for entry in results]
-    for column, (key, _) in enumerate(shown, start=1):
-        figure.add_trace(go.Bar(
-            x=names, y=[(entry.get("metrics") or {}).get(key) or 0 for entry in results],
-            marker_color=[f"rgb{tuple(colours.get(entry['planner'], (100, 100, 100)))}" for entry in results],
-            showlegend=False), row=1, col=column)
-    figure.update_layout(margin=dict(l=20, r=10, t=30, b=20), height=260)
-    return figure
 
 
 def _benchmark_tables(report: dict) -> str:

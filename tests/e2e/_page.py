@@ -145,3 +145,15 @@ def set_text(page, label: str, value: str) -> None:
     box = gui_row_inputs(page, label).first
     box.fill(value)
     box.press("Enter")
+
+
+def check_only(page, session, planners) -> None:
+    """Check exactly ``planners`` in the Compare tab's planner list (the tab opens with the paper's seven)."""
+    wait_until(lambda: session._planner_boxes, 30, message="the planner list")
+    for planner_id in list(session._planner_boxes):
+        box = page.get_by_label(planner_id, exact=True)
+        if planner_id in planners:
+            box.check()
+        else:
+            box.uncheck()
+    wait_until(lambda: sorted(session._checked_planners()) == sorted(planners), 30, message=f"only {planners} checked")

@@ -94,8 +94,8 @@ class ApiProcess:
 
 @pytest.fixture(scope="session")
 def chromium_path() -> str:
-    if not Path(CHROMIUM).exists():
-        pytest.skip(f"chromium is not installed at {CHROMIUM} (apt-get install -y chromium)")
+    if not Path(CHROMIUM).exists():  # a missing browser is a broken test machine, not a reason to pass
+        pytest.fail(f"chromium is not installed at {CHROMIUM} (apt-get install -y chromium)")
     return CHROMIUM
 
 

@@ -20,7 +20,7 @@ import pytest
 from planlab_workbench import Workbench
 from planlab_workbench import _geometry as geo
 
-from ._page import (canvas_png, changed_fraction, choose, open_page, open_tab, session_of, set_number, set_slider,
+from ._page import (check_only, canvas_png, changed_fraction, choose, open_page, open_tab, session_of, set_number, set_slider,
                     wait_for_camera, wait_for_layer, wait_until)
 from .conftest import ApiProcess, free_port
 from .test_workbench import ROOM
@@ -197,8 +197,7 @@ def planned(tab, client):
     page, session = tab
     open_tab(page, "Compare")
     assert session.gui_record.value  # "Record search for replay" is on by default
-    for planner in ("astar_c", "astar_rr"):
-        page.get_by_label(planner, exact=True).check()
+    check_only(page, session, ("astar_c", "astar_rr"))
     before = set(session.job_updates)
     page.get_by_role("button", name="Plan").click()
     job_id = _last_job(session, before)

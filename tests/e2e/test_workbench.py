@@ -12,7 +12,7 @@ import re
 
 import pytest
 
-from ._page import (canvas_png, changed_fraction, click_world, open_page, open_tab, session_of, set_slider, url_query,
+from ._page import (check_only, canvas_png, changed_fraction, click_world, open_page, open_tab, session_of, set_slider, url_query,
                     wait_for_camera, wait_until)
 
 pytestmark = pytest.mark.e2e
@@ -113,8 +113,7 @@ def test_theta_slider_changes_the_layer_shown(tab, room, client, screenshots):
 def test_compare_three_planners(tab, screenshots):
     page, session = tab
     open_tab(page, "Compare")
-    for planner in ("astar_c", "astar_rr", "rg"):
-        page.get_by_label(planner, exact=True).check()
+    check_only(page, session, ("astar_c", "astar_rr", "rg"))
     page.get_by_role("button", name="Plan").click()
     wait_until(lambda: session.result is not None, 120, message="the plan result")
     table = page.locator("table").filter(has_text="verified")

@@ -1,0 +1,103 @@
+"""The Compare tab's planner choice and metrics table in a real browser, against the real API process.
+
+A tab opens with the paper's seven heuristics checked and keeps its own choice; Plan with
+nothing checked says why; each row of the metrics table carries the colour its path has
+on the map.
+"""
+
+from __future__ import annotations
+
+import re
+
+import pytest
+
+from planlab_workbench._compare import DEFAULT_PLANNERS
+
+from ._page import check_only, open_page, open_tab, session_of, wait_until
+from .test_workbench import ROOM
+
+pytestmark = pytest.mark.e2e
+
+COMPARED = {**ROOM, "name": "e2e-compare", "grid": {"resolution": 2.0, "theta_steps": 24}}
+
+
+@pytest.fixture(scope="module")
+def compared(client):
+    return client.upload_environment(COMPARED)
+
+
+@pytest.fixture(scope="module")
+def tab(browser, workbench, compared):
+    known = set(workbench.sessions)
+    page = open_page(browser, f"{workbench.url}/?env={compared['id']}")
+    session = session_of(workbench, known)
+    wait_until(lambda: session.draft is not None and session.draft.env_id == compared["id"], 30,
+               message="the environment to open")
+    open_tab(page, "Compare")
+    yield page, session
+    page.close()
+
+
+def _checked_in_browser(page, session) -> set[str]:
+    return {planner for planner in session._planner_boxes if page.get_by_label(planner, exact=True).is_checked()}
+
+
+def test_a_tab_opens_with_the_papers_seven_checked_and_keeps_its_choice(tab, browser, workbench, compared):
+    page, session = tab
+    wait_until(lambda: set(session._planner_boxes) >= set(DEFAULT_PLANNERS), 30, message="the planner list")
+    assert _checked_in_browser(page, session) == set(DEFAULT_PLANNERS)
+
+    page.get_by_label("wrn", exact=True).uncheck()
+    wait_until(lambda: "wrn" not in session._checked_planners(), 30, message="wrn unchecked")
+    # The planner list is rebuilt when the API answers a different one (e.g. after an upgrade): the tab's
+    # choice survives it.
+    session.planners = []
+    session._load_planners()
+    wait_until(lambda: not page.get_by_label("wrn", exact=True).is_checked(), 30, message="the rebuilt list")
+    assert _checked_in_browser(page, session) == set(DEFAULT_PLANNERS) - {"wrn"}
+
+    # Another tab has its own choice: the seven again.
+    known = set(workbench.sessions)
+    other_page = open_page(browser, f"{workbench.url}/?env={compared['id']}")
+    try:
+        other = session_of(workbench, known)
+        wait_until(lambda: set(other._planner_boxes) >= set(DEFAULT_PLANNERS), 30, message="the other tab's list")
+        open_tab(other_page, "Compare")
+        assert _checked_in_browser(other_page, other) == set(DEFAULT_PLANNERS)
+    finally:
+        other_page.close()
+    assert "wrn" not in session._checked_planners()
+
+
+def test_plan_with_no_planner_checked_says_why(tab, screenshots):
+    page, session = tab
+    check_only(page, session, ())
+    before = set(session.job_updates)
+    page.get_by_role("button", name="Plan").click()
+    page.get_by_role("alert").filter(has_text=re.compile("Nothing to plan.*No planner is checked")).wait_for()
+    page.wait_for_timeout(700)  # the notification slides in
+    page.screenshot(path=str(screenshots / "30-plan-nothing-checked.png"))
+    assert set(session.job_updates) == before and session.job_id is None  # nothing was submitted
+
+
+def test_each_metrics_row_has_the_colour_of_its_path(tab, screenshots):
+    page, session = tab
+    planners = ("wpn", "astar_rr", "tcmr")
+    check_only(page, session, planners)
+    page.get_by_role("button", name="Plan").click()
+    wait_until(lambda: session.result is not None and {e["planner"] for e in session.result["results"]} == set(planners),
+               120, message="the plan result")
+    table = page.locator("table").filter(has_text="verified")
+    table.wait_for()
+    colours = {}
+    for planner in planners:
+        row = table.locator("tr", has=page.get_by_role("cell", name=planner, exact=True))
+        assert row.count() == 1, f"no row of its own for {planner}"
+        chip = row.locator(f'.planlab-swatch[data-planner="{planner}"]')
+        shown = chip.evaluate("node => getComputedStyle(node).backgroundColor")
+        drawn = session.view.node(f"/paths/{planner}/line").colors.reshape(-1, 3)[0]
+        assert shown == "rgb({}, {}, {})".format(*drawn), f"{planner}: row {shown}, path {tuple(drawn)}"
+        colours[planner] = shown
+    assert len(set(colours.values())) == len(planners)  # one colour per planner
+    page.wait_for_timeout(800)
+    page.screenshot(path=str(screenshots / "31-compare-colours.png"))
