@@ -69,12 +69,14 @@ import numpy as np
 import shapely
 
 from .environment import Environment
-from .geometry import VERIFY_EPSILON, footprint_pieces, footprint_radius, obstacle_geometry
+from .geometry import VERIFY_EPSILON, ccw, footprint_pieces, footprint_radius, obstacle_geometry
 
 #: A move that turns by less than this many degrees is a translation.
 NO_TURN_DEG = 1e-12
 #: Relative tolerance of "the next move continues along the same ray".
 COLLINEAR_TOLERANCE = 1e-12
+#: Rounding allowance (world units) of the separating-axis screen, which must never drop a touching pair.
+SCREEN_SLACK = 1e-9
 
 
 @dataclass
@@ -104,17 +106,16 @@ class Sweep:
 
 
 class PathVerifier:
-    """Reusable checker for one environment (obstacles prepared once)."""
+    """Reusable checker for one environment (obstacles screened once)."""
 
     def __init__(self, env: Environment, *, epsilon: float = VERIFY_EPSILON):
         self.env = env
+        # not prepared: GEOS 3.14's prepared dwithin misses zero-length lines, and the screen leaves few pairs
         self.obstacles = np.array(obstacle_geometry(env), dtype=object)
-        shapely.prepare(self.obstacles)
-        bounds = shapely.bounds(self.obstacles).reshape(-1, 4)
-        self.obstacle_lo, self.obstacle_hi = bounds[:, :2], bounds[:, 2:]
-        self.box_lo = np.array(env.bounds[:2], dtype=float)
-        self.box_hi = np.array(env.bounds[2:], dtype=float)
+        self.screen = _ObstacleScreen(self.obstacles)
+        self.box = tuple(float(v) for v in env.bounds)
         self.pieces = footprint_pieces(env.robot)
+        self.piece_normals = [_outward_normals(p[None])[0] if len(p) >= 3 else np.zeros((0, 2)) for p in self.pieces]
         self.clearance = max(env.robot.margin - epsilon, 0.0)
         self.turning_radius = footprint_radius(env.robot)
         self.radius = self.turning_radius + self.clearance
@@ -180,20 +181,26 @@ class PathVerifier:
         return Sweep(*(np.concatenate(part) for part in (start, end, clearance, moves)))
 
     # ------------------------------------------------------------------ checks
+    # Arrays of vertices are laid out (vertex, cover): numpy reduces fast over leading axes.
 
     def _first_failure(self, sweep: Sweep) -> tuple[int, str] | None:
         """``(move, what)`` of the first cover in ``sweep`` that leaves the bounds or hits an obstacle."""
         out_of_bounds = np.zeros(len(sweep.move), dtype=bool)
         hit_cover, hit_obstacle = [], []
-        for piece in self.pieces:
-            lo, hi, geometry = self._place(piece, sweep)
-            d = sweep.clearance[:, None]
-            out_of_bounds |= np.any((lo - d < self.box_lo) | (hi + d > self.box_hi), axis=1)
-            cover, obstacle = np.nonzero(np.all((lo[:, None] - d[:, :, None] <= self.obstacle_hi) &
-                                                (hi[:, None] + d[:, :, None] >= self.obstacle_lo), axis=2))
+        d = sweep.clearance
+        for piece, normals in zip(self.pieces, self.piece_normals):
+            (ax, ay), (bx, by) = _placed(piece, sweep.start), _placed(piece, sweep.end)
+            x, y = np.concatenate([ax, bx]), np.concatenate([ay, by])
+            box = x.min(axis=0), y.min(axis=0), x.max(axis=0), y.max(axis=0)
+            out_of_bounds |= ((box[0] - d < self.box[0]) | (box[1] - d < self.box[1])
+                              | (box[2] + d > self.box[2]) | (box[3] + d > self.box[3]))
+            cover, obstacle = self.screen.near(x, y, box, _cover_axes(normals, sweep), d)
             if cover.size:
                 unique, inverse = np.unique(cover, return_inverse=True)
-                touching = shapely.dwithin(self.obstacles[obstacle], geometry(unique)[inverse], sweep.clearance[cover])
+                a = np.stack([ax[:, unique].T, ay[:, unique].T], axis=2)
+                b = np.stack([bx[:, unique].T, by[:, unique].T], axis=2)
+                covers = _cover_geometry(a, b, sweep.start[unique, 2] == sweep.end[unique, 2])
+                touching = shapely.dwithin(self.obstacles[obstacle], covers[inverse], d[cover])
                 hit_cover.append(cover[touching])
                 hit_obstacle.append(obstacle[touching])
         hit_cover = np.concatenate(hit_cover) if hit_cover else np.zeros(0, dtype=np.int64)
@@ -206,28 +213,59 @@ class PathVerifier:
             return move, "bounds"
         return move, self.env.label(int(hit_obstacle[sweep.move[hit_cover] == move].min()))
 
-    def _place(self, piece: np.ndarray, sweep: Sweep):
-        """Bounding boxes of ``piece``'s covers and a function building the covers ``i`` as shapely geometries."""
-        ax, ay = _placed(piece, sweep.start)
-        bx, by = _placed(piece, sweep.end)
-        lo = np.column_stack([np.minimum(ax.min(1), bx.min(1)), np.minimum(ay.min(1), by.min(1))])
-        hi = np.column_stack([np.maximum(ax.max(1), bx.max(1)), np.maximum(ay.max(1), by.max(1))])
 
-        def geometry(i: np.ndarray) -> np.ndarray:
-            if len(piece) == 1:  # a point sweeps a segment
-                return shapely.linestrings(np.stack([np.column_stack([ax[i, 0], ay[i, 0]]), np.column_stack([bx[i, 0], by[i, 0]])], axis=1))
-            out = np.empty(len(i), dtype=object)
-            still = sweep.start[i, 2] == sweep.end[i, 2]
-            if still.any():
-                j = i[still]
-                out[still] = shapely.polygons(_translation_ring(ax[j], ay[j], sweep.end[j, :2] - sweep.start[j, :2]))
-            if not still.all():
-                j = i[~still]
-                points = np.stack([np.concatenate([ax[j], bx[j]], axis=1), np.concatenate([ay[j], by[j]], axis=1)], axis=2)
-                out[~still] = shapely.convex_hull(shapely.multipoints(points))
-            return out
+class _ObstacleScreen:
+    """Convex pieces of the obstacles (an obstacle's hull when it is convex, else GEOS's
+    constrained Delaunay triangles), to rule out (cover, obstacle) pairs cheaply.
 
-        return lo, hi, geometry
+    The gap between the projections of two convex sets on any unit axis is at most
+    their distance, so a pair with a gap above the clearance on some axis (the
+    obstacle piece's edge normals, the cover's own axes) cannot touch; the screen only
+    ever drops such pairs and leaves every decision to shapely.
+    """
+
+    def __init__(self, obstacles: np.ndarray):
+        rings, owner = [], []
+        for index, polygon in enumerate(obstacles):
+            hull = shapely.convex_hull(polygon)
+            convex = hull.area - polygon.area <= 1e-12 * max(polygon.area, 1e-300)
+            parts = [hull] if convex else shapely.get_parts(shapely.constrained_delaunay_triangles(polygon))
+            for part in parts:
+                rings.append(ccw(part.exterior.coords))
+                owner.append(index)
+        size = max((len(r) for r in rings), default=3)
+        # pad by repeating the first vertex: a zero edge has a zero normal, which separates nothing
+        vertices = np.array([np.vstack([r, np.repeat(r[:1], size - len(r), axis=0)]) for r in rings]).reshape(-1, size, 2)
+        normals = _outward_normals(vertices)
+        self.count = max(len(obstacles), 1)
+        self.owner = np.array(owner, dtype=np.int64)
+        self.x, self.y = vertices[..., 0].T.copy(), vertices[..., 1].T.copy()
+        self.box = self.x.min(axis=0), self.y.min(axis=0), self.x.max(axis=0), self.y.max(axis=0)
+        self.nx, self.ny = normals[..., 0].T.copy(), normals[..., 1].T.copy()
+        self.offset = self.nx * self.x + self.ny * self.y
+
+    def near(self, x: np.ndarray, y: np.ndarray, box, axes, reach: np.ndarray):
+        """(cover, obstacle) index pairs that the screen cannot rule out, each pair once.
+
+        ``x[:, i]``, ``y[:, i]`` are points of cover ``i`` including all its hull's vertices,
+        ``box`` their bounding boxes, ``axes`` unit axes ``(ux, uy)`` per cover (or zeros),
+        ``reach[i]`` its clearance.
+        """
+        r = reach + SCREEN_SLACK
+        piece, cover = np.nonzero((box[0] - r <= self.box[2][:, None]) & (box[2] + r >= self.box[0][:, None])
+                                  & (box[1] - r <= self.box[3][:, None]) & (box[3] + r >= self.box[1][:, None]))
+        if not cover.size:
+            return cover, piece
+        px, py = x[:, cover], y[:, cover]
+        nx, ny = self.nx[:, piece], self.ny[:, piece]
+        beyond_obstacle = ((px[None] * nx[:, None] + py[None] * ny[:, None]).min(axis=1) - self.offset[:, piece]).max(axis=0)
+        ux, uy = axes[0][:, cover], axes[1][:, cover]
+        ox, oy = self.x[:, piece], self.y[:, piece]
+        beyond_cover = ((ox[None] * ux[:, None] + oy[None] * uy[:, None]).min(axis=1)
+                        - (px[None] * ux[:, None] + py[None] * uy[:, None]).max(axis=1)).max(axis=0)
+        keep = np.maximum(beyond_obstacle, beyond_cover) <= r[cover]
+        pairs = np.unique(cover[keep] * self.count + self.owner[piece[keep]])
+        return pairs // self.count, pairs % self.count
 
 
 def _configurations(path) -> np.ndarray:
@@ -244,13 +282,12 @@ def _straight_runs(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     moves = len(q) - 1
     if moves == 0:
         return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
-    d = np.diff(q, axis=0)
+    dx, dy = np.diff(q[:, 0]), np.diff(q[:, 1])
     still = np.abs(_angle_delta(q[:-1, 2], q[1:, 2])) <= NO_TURN_DEG
-    u, v = d[:-1, :2], d[1:, :2]
-    cross = u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0]
-    dot = np.einsum("ij,ij->i", u, v)
-    scale = np.maximum(1.0, np.abs(u).sum(1)) * np.maximum(1.0, np.abs(v).sum(1))
-    continues = still[:-1] & still[1:] & (np.abs(cross) <= COLLINEAR_TOLERANCE * scale) & (dot > 0)
+    cross = dx[:-1] * dy[1:] - dy[:-1] * dx[1:]
+    dot = dx[:-1] * dx[1:] + dy[:-1] * dy[1:]
+    size = np.maximum(1.0, np.abs(dx) + np.abs(dy))
+    continues = still[:-1] & still[1:] & (np.abs(cross) <= COLLINEAR_TOLERANCE * size[:-1] * size[1:]) & (dot > 0)
     first = np.flatnonzero(np.concatenate([[True], ~continues]))
     last = np.append(first[1:], moves)
     return first, last
@@ -263,28 +300,66 @@ def _angle_delta(a, b):
 
 
 def _placed(piece: np.ndarray, poses: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """x and y ``(len(poses), len(piece))`` of ``piece``'s vertices at each pose."""
-    theta = np.radians(poses[:, 2])[:, None]
+    """x and y ``(len(piece), len(poses))`` of ``piece``'s vertices at each pose."""
+    theta = np.radians(poses[:, 2])
     c, s = np.cos(theta), np.sin(theta)
-    px, py = piece[:, 0], piece[:, 1]
-    return poses[:, :1] + c * px - s * py, poses[:, 1:2] + s * px + c * py
+    px, py = piece[:, :1], piece[:, 1:]
+    return poses[:, 0] + c * px - s * py, poses[:, 1] + s * px + c * py
 
 
-def _translation_ring(x: np.ndarray, y: np.ndarray, d: np.ndarray) -> np.ndarray:
-    """Closed rings ``(n, 2k + 1, 2)`` of ``P ⊕ [0, d]`` for the CCW convex polygons ``(x[i], y[i])``.
+def _outward_normals(rings: np.ndarray) -> np.ndarray:
+    """Unit outward normals ``(n, k, 2)`` of the edges ``j -> j+1`` of CCW rings ``(n, k, 2)`` (zero for a zero edge)."""
+    edge = np.roll(rings, -1, axis=1) - rings
+    length = np.hypot(edge[..., 0], edge[..., 1])[..., None]
+    normal = np.stack([edge[..., 1], -edge[..., 0]], axis=-1)
+    return np.divide(normal, length, out=np.zeros_like(normal), where=length > 0)
+
+
+def _cover_axes(normals: np.ndarray, sweep: Sweep) -> tuple[np.ndarray, np.ndarray]:
+    """Axes ``(ux, uy)``, each ``(k + 2, n)``, for the screen: the piece's edge normals at the start
+    pose and both normals of the motion (the sides of a translation's sweep); zero where undefined."""
+    theta = np.radians(sweep.start[:, 2])
+    c, s = np.cos(theta), np.sin(theta)
+    nx, ny = normals[:, :1], normals[:, 1:]
+    dx, dy = sweep.end[:, 0] - sweep.start[:, 0], sweep.end[:, 1] - sweep.start[:, 1]
+    length = np.hypot(dx, dy)
+    inverse = np.divide(1.0, length, out=np.zeros_like(length), where=length > 0)
+    ux = np.vstack([c * nx - s * ny, -dy * inverse, dy * inverse])
+    uy = np.vstack([s * nx + c * ny, dx * inverse, -dx * inverse])
+    return ux, uy
+
+
+def _cover_geometry(a: np.ndarray, b: np.ndarray, still: np.ndarray) -> np.ndarray:
+    """Shapely covers ``conv(a[i] ∪ b[i])`` of one piece placed at two poses, ``(n, k, 2)`` each;
+    ``still[i]``: both poses have the same θ (a translation, whose ring numpy builds)."""
+    if a.shape[1] == 1:  # a point sweeps a segment, or stays a point
+        out = shapely.points(a[:, 0])
+        moved = np.any(a[:, 0] != b[:, 0], axis=1)
+        if moved.any():
+            out[moved] = shapely.linestrings(np.concatenate([a[moved], b[moved]], axis=1))
+        return out
+    out = np.empty(len(a), dtype=object)
+    ring = still & (a.shape[1] >= 3)
+    if ring.any():
+        out[ring] = shapely.polygons(_translation_ring(a[ring], b[ring, 0] - a[ring, 0]))
+    if not ring.all():
+        out[~ring] = shapely.convex_hull(shapely.multipoints(np.concatenate([a[~ring], b[~ring]], axis=1)))
+    return out
+
+
+def _translation_ring(p: np.ndarray, d: np.ndarray) -> np.ndarray:
+    """Closed rings ``(n, 2k + 1, 2)`` of ``P ⊕ [0, d]`` for the CCW convex polygons ``p[i]``.
 
     Vertex ``j`` appears moved by the edge before it and by the edge after it, each
     edge moved by ``d`` when its outward normal faces ``d``.
     """
-    ex, ey = np.roll(x, -1, axis=1) - x, np.roll(y, -1, axis=1) - y
-    facing = (ey * d[:, :1] - ex * d[:, 1:]) > 0
+    edge = np.roll(p, -1, axis=1) - p
+    facing = ((edge[..., 1] * d[:, :1] - edge[..., 0] * d[:, 1:]) > 0)[..., None]
     before = np.roll(facing, 1, axis=1)
-    n, k = x.shape
+    n, k = p.shape[:2]
     ring = np.empty((n, 2 * k + 1, 2))
-    ring[:, 0:-1:2, 0] = x + before * d[:, :1]
-    ring[:, 0:-1:2, 1] = y + before * d[:, 1:]
-    ring[:, 1:-1:2, 0] = x + facing * d[:, :1]
-    ring[:, 1:-1:2, 1] = y + facing * d[:, 1:]
+    ring[:, 0:-1:2] = p + before * d[:, None]
+    ring[:, 1:-1:2] = p + facing * d[:, None]
     ring[:, -1] = ring[:, 0]
     return ring
 
