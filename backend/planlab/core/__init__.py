@@ -1,18 +1,35 @@
 """The planning core: geometry, environment model, C-space grid, kernels, verification.
 
-No web, no database, no I/O beyond reading an environment file on request.
+No web, no database, no I/O beyond reading an environment file on request.  The
+names below are loaded on first use (``planlab.core.build`` imports numba's kernels,
+``planlab.core.InvalidInput`` does not), so that a command which needs only part of
+the core starts fast.
 """
 
-from .cspace import CSpace, build, build_reference, content_key
-from .environment import Environment, load_environment, parse_environment
-from .errors import InvalidInput, PlanlabError
-from .grid import DIRECTIONS, Grid, make_grid
-from .problem import Problem, make_problem
-from .result import Metrics, PlanResult, Segment
-from .verify import PathVerifier, verify
+from __future__ import annotations
 
-__all__ = [
-    "CSpace", "build", "build_reference", "content_key", "Environment", "load_environment", "parse_environment",
-    "InvalidInput", "PlanlabError", "DIRECTIONS", "Grid", "make_grid", "Problem", "make_problem",
-    "Metrics", "PlanResult", "Segment", "PathVerifier", "verify",
-]
+import importlib
+
+_EXPORTS = {
+    "CSpace": "cspace", "build": "cspace", "build_reference": "cspace", "content_key": "cspace",
+    "Environment": "environment", "load_environment": "environment", "parse_environment": "environment",
+    "InvalidInput": "errors", "PlanlabError": "errors",
+    "DIRECTIONS": "grid", "Grid": "grid", "make_grid": "grid",
+    "Problem": "problem", "make_problem": "problem",
+    "Metrics": "result", "PlanResult": "result", "Segment": "result",
+    "PathVerifier": "verify", "verify": "verify",
+}
+__all__ = list(_EXPORTS)
+
+
+def __getattr__(name: str):
+    module = _EXPORTS.get(name)
+    if module is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(f".{module}", __name__), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))
