@@ -80,7 +80,7 @@ def draw_queries(space, rng: np.random.Generator, count: int, attempts: int = 50
         start = int(rng.choice(reachable))
         problem = Problem(env=None, space=space, start=grid.configuration_of(space.voxel(start)),
                           goal=grid.configuration_of(space.voxel(goal)))
-        problem._wavefront = dist
+        problem._fields["wavefront"] = dist
         out.append((problem, wave_ms))
     return out
 

@@ -27,7 +27,8 @@ EXIT_OK, EXIT_INVALID, EXIT_NO_PATH = 0, 2, 3
 ROOT_ENVIRONMENTS = Path(__file__).resolve().parents[2] / "environments"
 
 
-def _configuration(text: str) -> tuple[float, float, float]:
+def _configuration(text: str) -> tuple[float, ...]:
+    """``X,Y,THETA`` (or ``X,Y`` where θ does not matter: the planner refuses it for a polygon robot)."""
     parts = [p for p in text.replace(" ", "").split(",") if p != ""]
     if len(parts) not in (2, 3):
         raise argparse.ArgumentTypeError(f"expected X,Y,THETA, got {text!r}")
@@ -35,7 +36,7 @@ def _configuration(text: str) -> tuple[float, float, float]:
         values = [float(p) for p in parts]
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected numbers X,Y,THETA, got {text!r}") from None
-    return (values[0], values[1], values[2] if len(values) == 3 else 0.0)
+    return tuple(values)
 
 
 def _environment_files(items: list[str]) -> list[Path]:
@@ -92,7 +93,8 @@ def _print_results(document: dict) -> None:
     grid = document["grid"]
     print(f"{document['environment']}: grid {grid['shape'][2]}x{grid['shape'][1]}x{grid['shape'][0]} "
           f"(resolution {grid['resolution']:g}), C-space {document['timings_ms']['cspace']:.1f} ms, "
-          f"wavefront {document['timings_ms']['wavefront']:.1f} ms")
+          f"goal fields {document['timings_ms']['prepare']:.1f} ms, search {document['timings_ms']['plan']:.1f} ms, "
+          f"verification {document['timings_ms']['verify']:.1f} ms")
     print(f"{'planner':<10}{'found':>7}{'reconf.':>9}{'length':>10}{'rot. deg':>10}{'moves':>8}{'ms':>10}{'verified':>10}")
     for r in document["results"]:
         m = r["metrics"]

@@ -25,7 +25,7 @@ def test_plan_json_document_shape():
     doc = json.loads(proc.stdout)
     assert doc["environment"] == "survey-square"
     assert set(doc["grid"]) >= {"resolution", "theta_steps", "shape"} and doc["grid"]["shape"] == [1, 21, 21]
-    assert set(doc["timings_ms"]) >= {"cspace", "wavefront"}
+    assert set(doc["timings_ms"]) == {"cspace", "cspace_build", "prepare", "plan", "verify"}
     assert [r["planner"] for r in doc["results"]] == ["wrn", "wpn", "astar_c", "astar_rr", "tcmr", "tclv", "rg"]
     for r in doc["results"]:
         assert r["found"] and r["verified"] is True

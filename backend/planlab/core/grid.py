@@ -1,7 +1,10 @@
 """The discretisation of (x, y, θ): cell centres, θ-layers and the six moves.
 
 Cell ``(i, j)`` has its centre at ``bounds_min + (i + 0.5) * resolution``; layer ``k``
-is the orientation ``k * 360 / theta_steps`` degrees.  Voxels are indexed
+is the orientation ``k * 360 / theta_steps`` degrees.  The cells cover the bounds: when
+a side is not a whole number of cells, the last cell sticks out past the bounds, and
+its part outside is blocked like the bounds themselves (the C-space build tests the
+robot against the bounds, wherever a centre lies).  Voxels are indexed
 ``[k, j, i]`` (θ, y, x) and, in the compiled kernels, by the flat index
 ``(k * ny + j) * nx + i``.
 
@@ -94,7 +97,8 @@ class Grid:
 
 
 def _cells(length: float, resolution: float) -> int:
-    return max(1, int(math.floor(length / resolution + 1e-9)))
+    """Cells needed to cover ``length`` (a last partial cell counts; 1e-9 absorbs rounding)."""
+    return max(1, int(math.ceil(length / resolution - 1e-9)))
 
 
 def make_grid(
@@ -123,11 +127,10 @@ def make_grid(
         theta_steps = 1
     grid = Grid(bounds=tuple(float(b) for b in env.bounds), resolution=float(resolution), theta_steps=theta_steps)
     width, height = env.bounds[2] - env.bounds[0], env.bounds[3] - env.bounds[1]
-    nx, ny = width / resolution, height / resolution
-    if nx * ny * theta_steps > max_voxels:
+    if (width / resolution) * (height / resolution) * theta_steps > max_voxels:  # before counting cells of a huge grid
         raise TooLarge(
             "grid",
-            f"{theta_steps} x {math.floor(ny):,} x {math.floor(nx):,} = {math.floor(nx) * math.floor(ny) * theta_steps:,} voxels "
+            f"{theta_steps} x {_cells(height, resolution):,} x {_cells(width, resolution):,} = {grid.voxels:,} voxels "
             f"is over the limit of {max_voxels:,}; use a coarser resolution or fewer theta_steps",
         )
     return grid

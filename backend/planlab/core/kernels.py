@@ -674,30 +674,44 @@ def _wrap(a, b, n):
     return min(d, n - d)
 
 
+@njit(cache=True, inline="always")
+def _astar_h(v, nx, ny, nt, plane, gi, gj, gk, w_move, w_turn, hfield, h_scale):
+    h = w_move * (abs(v % nx - gi) + abs((v // nx) % ny - gj)) + w_turn * _wrap(v // plane, gk, nt)
+    if hfield.shape[0] > 0:
+        h = max(h, h_scale * hfield[v])
+    return h
+
+
 @njit(cache=True)
-def astar_distance(bits, start, goal, nt, ny, nx, w_move, w_turn, record):
+def astar_distance(bits, start, goal, nt, ny, nx, w_move, w_turn, record, hfield, h_scale):
     """Classical A* over the 6-neighbourhood (A*C).
 
-    Moves cost ``w_move`` per cell in x or y and ``w_turn`` per θ-layer; the
-    heuristic ``w_move*(|Δi|+|Δj|) + w_turn*wrapped|Δk|`` is consistent, so the cost
-    found is optimal.  Ties in f prefer the larger g.  Returns
+    Moves cost ``w_move`` per cell in x or y and ``w_turn`` per θ-layer.  The
+    heuristic is ``max(w_move*(|Δi|+|Δj|) + w_turn*wrapped|Δk|, h_scale*hfield[v])``:
+    with ``hfield`` the goal's wavefront (moves to the goal, -1 where unreachable) and
+    ``h_scale = min(w_move, w_turn)`` both terms are consistent, so their maximum is,
+    and the cost found is optimal; with unit weights the second term is the exact
+    cost-to-go, so only voxels of optimal paths are expanded.  Voxels the wavefront
+    marks unreachable are never queued.  An empty ``hfield`` leaves the first term.
+    Ties in f prefer the larger g.  Returns
     ``(voxel sequence, cost, expanded, expansion order[:record])``.
     """
     n = bits.shape[0]
     plane = ny * nx
     g = np.full(n, np.inf)
     closed = np.zeros(n, dtype=np.bool_)
-    came = np.full(n, -1, dtype=np.int64)
+    came = np.empty(n, dtype=np.int64)  # read only where g is finite
     order = np.empty(max(record, 1), dtype=np.int64)
     gi = goal % nx
     gj = (goal // nx) % ny
     gk = goal // plane
+    pruned = hfield.shape[0] > 0
     keys = np.empty(1024)
     ties = np.empty(1024)
     vals = np.empty(1024, dtype=np.int64)
     size = 0
     g[start] = 0.0
-    h0 = w_move * (abs(start % nx - gi) + abs((start // nx) % ny - gj)) + w_turn * _wrap(start // plane, gk, nt)
+    h0 = _astar_h(start, nx, ny, nt, plane, gi, gj, gk, w_move, w_turn, hfield, h_scale)
     keys, ties, vals, size = _heap_push(keys, ties, vals, size, h0, 0.0, start)
     expanded = 0
     found = False
@@ -716,13 +730,13 @@ def astar_distance(bits, start, goal, nt, ny, nx, w_move, w_turn, record):
         neighbours(cur, bits, nt, ny, nx, nbs)
         for d in range(6):
             nb = nbs[d]
-            if nb < 0 or closed[nb]:
+            if nb < 0 or closed[nb] or (pruned and hfield[nb] < 0):
                 continue
             cost = g[cur] + (w_move if d < 4 else w_turn)
             if cost < g[nb]:
                 g[nb] = cost
                 came[nb] = cur
-                h = w_move * (abs(nb % nx - gi) + abs((nb // nx) % ny - gj)) + w_turn * _wrap(nb // plane, gk, nt)
+                h = _astar_h(nb, nx, ny, nt, plane, gi, gj, gk, w_move, w_turn, hfield, h_scale)
                 keys, ties, vals, size = _heap_push(keys, ties, vals, size, cost + h, -cost, nb)
     if not found:
         return np.empty(0, dtype=np.int64), np.inf, expanded, order[: min(expanded, record)]

@@ -23,7 +23,11 @@ from .grid import DIRECTIONS
 
 
 class Segment(BaseModel):
-    """A maximal straight move: ``moves`` steps in ``direction`` from ``start`` to ``end``."""
+    """A maximal straight move: ``moves`` steps in ``direction`` from ``start`` to ``end``.
+
+    ``direction`` is one of the six lattice moves, or ``"connect"`` for a move between an
+    asked start or goal and its voxel's centre (a translation or a rotation, 1 move).
+    """
 
     direction: str
     moves: int
@@ -54,6 +58,8 @@ class PlanResult(BaseModel):
     metrics: Metrics = Field(default_factory=Metrics)
     verified: bool | None = None
     verification: dict[str, Any] | None = None
+    #: Time of the independent verification of ``path`` (``metrics.time_ms`` is the search's alone).
+    verify_ms: float = 0.0
     expansion: list[list[int]] | None = None
     extra: dict[str, Any] = Field(default_factory=dict)
     _voxels: np.ndarray | None = PrivateAttr(default=None)

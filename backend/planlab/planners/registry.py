@@ -33,6 +33,9 @@ class PlannerSpec:
     params_model: type[PlannerParams]
     plan: Callable
     family: str
+    #: The per-goal fields the planner reads (``"wavefront"``, ``"links"``): the pipeline
+    #: prepares them before the search, once per goal, from its cache.
+    needs: tuple[str, ...] = ()
 
     def parse_params(self, params: dict | None) -> PlannerParams:
         try:

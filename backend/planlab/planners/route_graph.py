@@ -43,4 +43,4 @@ def plan_rg(problem, space, params: RgParams) -> PlanResult:
 
 register(PlannerSpec(id="rg", title="Route graph (RG)", paper=PAPER, section="4.4.3 (Algorithm 1)",
                      robot_kinds=("point", "polygon"), optimises="reconfigurations over paths of maximal downhill runs",
-                     params_model=RgParams, plan=plan_rg, family="route_graph"))
+                     params_model=RgParams, plan=plan_rg, family="route_graph", needs=("wavefront",)))

@@ -114,4 +114,5 @@ for _id, _title, _section, _optimises, _model, _plan in (
     ("tclv", "Trajectory computation with layer validation (TCLV)", "4.4.2", "reconfigurations, greedily, preferring privileged orientations", TclvParams, plan_tclv),
 ):
     register(PlannerSpec(id=_id, title=_title, paper=PAPER, section=_section, robot_kinds=ROBOTS,
-                         optimises=_optimises, params_model=_model, plan=_plan, family="wavefront_descent"))
+                         optimises=_optimises, params_model=_model, plan=_plan, family="wavefront_descent",
+                         needs=("wavefront",)))

@@ -19,6 +19,7 @@ from ..core.cspace import CSpace
 from ..core.environment import parse_environment
 from ..core.grid import make_grid
 from ..core.problem import make_problem
+from ..pipeline import GOAL_FIELDS
 from .cache import CSpaceCache, pack
 
 Progress = Callable[[float, str], None]
@@ -98,6 +99,7 @@ def wavefront(payload: dict, progress: Progress) -> dict:
     env, space, status = _space(payload, progress)
     progress(0.5, "wavefront")
     problem = make_problem(env, space, None, payload["goal"])
+    problem.field_provider = GOAL_FIELDS  # shared with this worker's plan jobs to the same goal
     values = np.ascontiguousarray(problem.wavefront.reshape(space.grid.shape), dtype=np.int32)
     return {"shape": list(values.shape), "values": zlib.compress(values.tobytes(), 1), "cache": status,
             "goal_voxel": list(problem.goal_voxel)}

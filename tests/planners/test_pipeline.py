@@ -1,0 +1,183 @@
+"""The planning pipeline: grids that cover the bounds, paths from the asked start to the
+asked goal, per-goal work done once, and timings reported apart."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import planlab
+from planlab import pipeline
+from planlab.bench import SMALL_ENVIRONMENT
+from planlab.core._verify_reference import ReferenceVerifier
+from planlab.core.cspace import build
+from planlab.core.environment import load_environment, parse_environment
+from planlab.core.errors import InvalidInput
+from planlab.core.grid import Grid, make_grid
+from planlab.core.problem import compute_goal_field, make_problem
+from planlab.planners import BOX_PUSHING
+
+ENVIRONMENTS = Path(__file__).resolve().parents[2] / "environments"
+
+
+def test_the_grid_covers_the_bounds_with_a_partial_last_cell():
+    assert Grid(bounds=(0, 0, 10.5, 5), resolution=1.0, theta_steps=4).shape == (4, 5, 11)
+    assert Grid(bounds=(0, 0, 10, 5), resolution=1.0, theta_steps=4).shape == (4, 5, 10)  # whole cells: none added
+    env = load_environment(ENVIRONMENTS / "survey-square.json")
+    assert make_grid(env, 1.0).shape == (1, 11, 11)
+
+
+def test_survey_square_at_resolution_one_ends_at_the_asked_goal_not_a_voxel_centre():
+    # Regression: the goal (10, 10) was snapped to (9.25, 9.25), 1.06 m away, silently.
+    env = load_environment(ENVIRONMENTS / "survey-square.json")
+    document = pipeline.run_plan(env, ["all"], resolution=1.0)
+    for entry in document["results"]:
+        assert entry["found"] and entry["verified"] is True, entry["planner"]
+        assert entry["path"][0] == [0.0, 0.0, 0.0] and entry["path"][-1] == [10.0, 10.0, 0.0], entry["planner"]
+        assert entry["segments"][0]["direction"] == "connect" and entry["segments"][-1]["direction"] == "connect"
+        assert entry["segments"][-1]["end"] == [10.0, 10.0, 0.0]
+
+
+def _free_configurations(env, rng, count):
+    out = []
+    while len(out) < count:
+        x = rng.uniform(env.bounds[0], env.bounds[2])
+        y = rng.uniform(env.bounds[1], env.bounds[3])
+        theta = float(rng.uniform(0, 360))
+        try:
+            make_problem(env, None, (x, y, theta), (x, y, theta))
+        except InvalidInput:
+            continue
+        out.append((x, y, theta))
+    return out
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_every_path_runs_from_the_asked_start_to_the_asked_goal_and_verifies(seed):
+    env = parse_environment(SMALL_ENVIRONMENT)
+    rng = np.random.default_rng(seed)
+    configurations = _free_configurations(env, rng, 8)
+    queries = list(zip(configurations[::2], configurations[1::2]))
+    document = pipeline.run_plan(env, ["all"], resolution=0.5, theta_steps=36, queries=queries)
+    reference = ReferenceVerifier(env)
+    found = 0
+    for entry in document["results"]:
+        start, goal = queries[entry["query"]]
+        if not entry["found"]:
+            assert "connected to the grid" in entry["reason"] or "components" in entry["reason"]
+            continue
+        found += 1
+        assert entry["path"][0] == pytest.approx(list(start)) and entry["path"][-1] == pytest.approx(list(goal))
+        assert entry["verified"] is True
+        assert reference.verify(entry["path"]).ok, entry["planner"]  # the slow, independent check agrees
+    assert found >= len(BOX_PUSHING) * 3
+
+
+def test_a_connection_that_would_cross_a_wall_uses_the_next_voxel():
+    # A thin wall between the asked start (4.2, 5) and its cell's centre (5, 5): the
+    # connection goes to the neighbouring centre (3, 5) instead, on the same side.
+    env = parse_environment({"bounds": [0, 0, 10, 10], "robot": {"kind": "point"},
+                             "obstacles": [{"id": "wall", "polygon": [[4.45, 2], [4.55, 2], [4.55, 8], [4.45, 8]]}],
+                             "start": [4.2, 5, 0], "goal": [9, 9, 0]})
+    result = planlab.plan(env, "rg", space=build(env, make_grid(env, 2.0)))
+    assert result.found and result.verified
+    assert result.path[0] == [4.2, 5.0, 0.0] and result.path[1] == [3.0, 5.0, 0.0]
+
+
+def test_a_start_that_reaches_no_voxel_centre_is_refused_naming_the_obstacle():
+    # The start sits in a pocket 0.6 wide, walled in; no cell centre of a 2 m grid is inside it.
+    ring = [
+        {"id": "ring-south", "polygon": [[3.5, 3.5], [5.1, 3.5], [5.1, 4.0], [3.5, 4.0]]},
+        {"id": "ring-north", "polygon": [[3.5, 4.6], [5.1, 4.6], [5.1, 5.1], [3.5, 5.1]]},
+        {"id": "ring-west", "polygon": [[3.5, 4.0], [4.0, 4.0], [4.0, 4.6], [3.5, 4.6]]},
+        {"id": "ring-east", "polygon": [[4.6, 4.0], [5.1, 4.0], [5.1, 4.6], [4.6, 4.6]]},
+    ]
+    env = parse_environment({"bounds": [0, 0, 10, 10], "robot": {"kind": "point"}, "obstacles": ring,
+                             "start": [4.3, 4.3, 0], "goal": [9, 9, 0]})
+    document = pipeline.run_plan(env, ["rg", "astar_rr"], resolution=2.0)
+    for entry in document["results"]:
+        assert not entry["found"]
+        assert entry["reason"].startswith("the start (4.3, 4.3, 0°) cannot be connected to the grid")
+        assert "ring-" in entry["reason"]
+
+
+def test_a_polygon_robot_needs_its_orientation_a_point_robot_does_not():
+    env = parse_environment(SMALL_ENVIRONMENT)
+    with pytest.raises(InvalidInput) as error:
+        make_problem(env, None, (2, 2), None)
+    assert error.value.field == "start" and "orientation" in str(error.value)
+    point = parse_environment({**SMALL_ENVIRONMENT, "robot": {"kind": "point"}})
+    assert make_problem(point, None, (2, 2), None).start == (2.0, 2.0, 0.0)
+
+
+@pytest.fixture
+def counted(monkeypatch):
+    calls = []
+
+    def counting(name, space, goal_flat):
+        calls.append(name)
+        return compute_goal_field(name, space, goal_flat)
+
+    monkeypatch.setattr(pipeline, "compute_goal_field", counting)
+    return calls
+
+
+def test_goal_fields_are_computed_once_per_goal_for_every_planner_query_and_job(counted):
+    env = parse_environment(SMALL_ENVIRONMENT)
+    cache = pipeline.GoalFieldCache()
+    same_goal = [((2, 2, 0), (18, 18, 90)), ((2, 18, 0), (18, 18, 90)), ((18, 2, 90), (18, 18, 90))]
+    pipeline.run_plan(env, ["all"], resolution=0.5, theta_steps=36, queries=same_goal, goal_fields=cache)
+    assert sorted(counted) == ["links", "wavefront"]
+    pipeline.run_plan(env, ["all"], resolution=0.5, theta_steps=36, queries=same_goal[:1], goal_fields=cache)
+    assert sorted(counted) == ["links", "wavefront"]  # the next job to the same goal: nothing computed
+    assert cache.stats()["hits"] >= 3
+
+
+def test_no_wavefront_is_computed_for_a_planner_that_does_not_use_it(counted):
+    env = parse_environment(SMALL_ENVIRONMENT)
+    document = pipeline.run_plan(env, ["astar_rr"], resolution=0.5, theta_steps=36, goal_fields=pipeline.GoalFieldCache())
+    assert document["results"][0]["found"]
+    assert counted == ["links"]
+
+
+def test_the_goal_cache_is_bounded_in_bytes():
+    env = parse_environment(SMALL_ENVIRONMENT)
+    space = build(env, make_grid(env, 0.5, 36))
+    one = compute_goal_field("wavefront", space, 5).nbytes
+    cache = pipeline.GoalFieldCache(max_bytes=int(one * 1.5))
+    first = cache("wavefront", space, 5)
+    cache("wavefront", space, 6)
+    assert cache.stats()["items"] == 1 and cache.stats()["bytes"] <= cache.max_bytes
+    assert cache("wavefront", space, 5) is not first  # evicted, computed again
+    assert not first.flags.writeable  # shared arrays cannot be changed by a planner
+
+
+def test_a_planners_time_does_not_include_the_goal_fields(monkeypatch):
+    # Regression: planlab.plan() put the wavefront's time into the planner's time_ms.
+    def slow(name, space, goal_flat):
+        time.sleep(0.5)
+        return compute_goal_field(name, space, goal_flat)
+
+    monkeypatch.setattr(pipeline, "compute_goal_field", slow)
+    monkeypatch.setattr(pipeline, "GOAL_FIELDS", pipeline.GoalFieldCache())
+    env = parse_environment(SMALL_ENVIRONMENT)
+    space = build(env, make_grid(env, 1.0, 8))
+    result = planlab.plan(env, "wrn", space=space)
+    assert result.found and result.metrics.time_ms < 500.0
+    document = pipeline.run_plan(env, ["wrn"], resolution=1.0, theta_steps=8,
+                                 goal_fields=pipeline.GoalFieldCache())
+    assert document["timings_ms"]["prepare"] >= 500.0 > document["results"][0]["metrics"]["time_ms"]
+
+
+def test_astar_c_with_the_wavefront_expands_only_optimal_voxels_and_keeps_the_cost():
+    env = load_environment(ENVIRONMENTS / "c-two-gaps.json")
+    space = build(env, make_grid(env, 1.0, 36))
+    guided = planlab.plan(env, "astar_c", space=space)
+    paper = planlab.plan(env, "astar_c", space=space, heuristic="manhattan")
+    assert guided.found and guided.verified and paper.found
+    assert guided.metrics.cost == paper.metrics.cost == guided.metrics.moves
+    assert guided.metrics.expanded == guided.metrics.moves + 1  # the exact cost-to-go: no detour expanded
+    assert paper.metrics.expanded > 10 * guided.metrics.expanded
