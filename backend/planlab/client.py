@@ -114,12 +114,27 @@ class Client:
         params: dict | None = None,
         cspace_mode: str = "exact",
     ) -> dict:
-        body: dict[str, Any] = {"planners": planners, "cspace_mode": cspace_mode}
-        for key, value in (("environment_id", environment_id), ("environment", environment),
-                           ("grid", grid), ("queries", queries), ("params", params)):
-            if value is not None:
-                body[key] = value
+        body = _plan_body(planners, environment_id, environment, grid, queries, params, cspace_mode)
         return self._json("POST", "/jobs", json=body)
+
+    def plan(
+        self,
+        *,
+        planners: list[str],
+        environment_id: str | None = None,
+        environment: dict | None = None,
+        grid: dict | None = None,
+        queries: list[dict] | None = None,
+        params: dict | None = None,
+        cspace_mode: str = "exact",
+        wait_ms: int = 2000,
+    ) -> dict:
+        """``POST /plan``: ``{"job", "result"}``; ``result`` is None when the job is still running
+        after ``wait_ms`` (follow ``job`` with :meth:`wait` and :meth:`result`) or failed."""
+        body = _plan_body(planners, environment_id, environment, grid, queries, params, cspace_mode) | {"wait_ms": wait_ms}
+        response = self._request("POST", "/plan", json=body)
+        data = response.json()
+        return data if response.status_code == 200 else {"job": data, "result": None}
 
     def job(self, job_id: str) -> dict:
         return self._json("GET", f"/jobs/{job_id}")
@@ -210,6 +225,16 @@ class Client:
     ) -> dict:
         params = _grid_params(resolution, theta_steps) | {"goal": ",".join(f"{v:g}" for v in goal)}
         return self._json("GET", f"/environments/{env_id}/wavefront/layers/{k}", params=params)
+
+
+def _plan_body(planners, environment_id, environment, grid, queries, params, cspace_mode) -> dict[str, Any]:
+    """The body of ``POST /jobs`` and ``POST /plan`` (fields left out when None)."""
+    body: dict[str, Any] = {"planners": planners, "cspace_mode": cspace_mode}
+    for key, value in (("environment_id", environment_id), ("environment", environment),
+                       ("grid", grid), ("queries", queries), ("params", params)):
+        if value is not None:
+            body[key] = value
+    return body
 
 
 def _grid_params(resolution: float | None, theta_steps: int | None) -> dict:

@@ -12,23 +12,37 @@ from fastapi.responses import JSONResponse, StreamingResponse
 from ..service import Service
 from ..service.store import TERMINAL
 from .deps import COMMON, SUBMIT_ERRORS, WRITES, accepted, errors, service_of, submitting
-from .schemas import BenchmarkRequest, Job, JobPage, JobStatus, PlanRequest
+from .schemas import BenchmarkRequest, Job, JobPage, JobStatus, PlanNowRequest, PlanNowResponse, PlanRequest
 
 router = APIRouter(tags=["jobs"], responses=COMMON)
 EVENT_POLL_S = 0.2
 HEARTBEAT_S = 10.0
 
 
+def _plan_options(body: PlanRequest) -> dict:
+    grid = body.grid.model_dump() if body.grid else {}
+    return dict(planners=body.planners, environment_id=body.environment_id, environment=body.environment,
+                resolution=grid.get("resolution"), theta_steps=grid.get("theta_steps"),
+                queries=[q.model_dump() for q in body.queries] if body.queries else None,
+                params=body.params, mode=body.cspace_mode)
+
+
 @router.post("/jobs", status_code=202, response_model=Job, responses=SUBMIT_ERRORS)
 async def submit_job(body: PlanRequest, response: Response, service: Service = Depends(service_of)):
-    grid = body.grid.model_dump() if body.grid else {}
-    job = await submitting(
-        service.submit_plan, planners=body.planners, environment_id=body.environment_id, environment=body.environment,
-        resolution=grid.get("resolution"), theta_steps=grid.get("theta_steps"),
-        queries=[q.model_dump() for q in body.queries] if body.queries else None,
-        params=body.params, mode=body.cspace_mode,
-    )
+    job = await submitting(service.submit_plan, **_plan_options(body))
     return accepted(job, response)
+
+
+@router.post("/plan", status_code=200, response_model=PlanNowResponse, responses=SUBMIT_ERRORS | {
+    202: {"model": Job, "description": "the job did not end within `wait_ms`: follow it as any job"}},
+    description="Plan and answer inline: the same job as `POST /jobs`, answered 200 with its result when it ends "
+                "within `wait_ms` (a warm C-space and a few queries take tens of ms), else 202 with the job.")
+async def plan_now(body: PlanNowRequest, service: Service = Depends(service_of)):
+    job = await submitting(service.submit_plan, **_plan_options(body), sync=True)
+    job, document = await run_in_threadpool(service.await_result, job["id"], body.wait_ms / 1000.0)
+    if job["status"] in TERMINAL:
+        return JSONResponse({"job": job, "result": document})
+    return JSONResponse(job, status_code=202, headers={"Location": f"/jobs/{job['id']}"})
 
 
 @router.post("/benchmarks", status_code=202, response_model=Job, responses=SUBMIT_ERRORS, tags=["benchmarks"])

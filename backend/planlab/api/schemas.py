@@ -95,6 +95,21 @@ class PlanRequest(_Strict):
     cspace_mode: Literal["exact", "paper"] = "exact"
 
 
+#: How long ``POST /plan`` waits by default for its job before answering 202.
+DEFAULT_PLAN_WAIT_MS = 2000
+MAX_PLAN_WAIT_MS = 10_000
+
+
+class PlanNowRequest(PlanRequest):
+    wait_ms: int = Field(default=DEFAULT_PLAN_WAIT_MS, ge=0, le=MAX_PLAN_WAIT_MS,
+                         description="answer 200 with the result if the job ends within this many ms, else 202 with the job")
+
+
+class PlanNowResponse(BaseModel):
+    job: Job
+    result: dict[str, Any] | None = Field(description="the `planlab plan --json` document; null when the job failed")
+
+
 class CSpaceBuildRequest(_Strict):
     grid: GridRequest | None = None
     cspace_mode: Literal["exact", "paper"] = "exact"
