@@ -34,6 +34,7 @@ DEFAULT_RESOLUTIONS = (1.0, 0.5)
 def make_tasks(
     environments: Sequence[Environment],
     *,
+    environment_ids: Sequence[str] | None = None,
     queries: int = 20,
     seed: int = 0,
     resolutions: Iterable[float] = DEFAULT_RESOLUTIONS,
@@ -41,13 +42,23 @@ def make_tasks(
     planners: Sequence[str] = BOX_PUSHING,
     verify: bool = True,
 ) -> list[dict]:
-    """One JSON-serialisable task per (environment, resolution)."""
+    """One JSON-serialisable task per (environment, resolution).
+
+    ``environment_ids`` name each environment uniquely (the store's ids, or the files'
+    paths); rows and checks are keyed by them, so two maps of the same name stay apart.
+    Default: the position in ``environments``.
+    """
+    if environment_ids is None:
+        environment_ids = [str(index) for index in range(len(environments))]
+    if len(environment_ids) != len(environments):
+        raise ValueError("one environment id per environment")
     tasks = []
-    for env_index, env in enumerate(environments):
+    for env_index, (env, env_id) in enumerate(zip(environments, environment_ids)):
         for res_index, resolution in enumerate(resolutions):
             make_grid(env, resolution, theta_steps)  # refuse an oversized grid before any work
             tasks.append({
                 "environment": env.to_json(),
+                "environment_id": str(env_id),
                 "resolution": float(resolution),
                 "theta_steps": int(theta_steps),
                 "queries": int(queries),
@@ -104,6 +115,7 @@ def run_task(task: dict, progress: Callable[[int], None] | None = None) -> dict:
             else:
                 result = spec.plan(problem, space, params)
             rows.append({
+                "environment_id": task.get("environment_id"),
                 "environment": env.name,
                 "resolution": task["resolution"],
                 "query": query,
@@ -119,6 +131,7 @@ def run_task(task: dict, progress: Callable[[int], None] | None = None) -> dict:
         if progress:
             progress(1)
     return {
+        "environment_id": task.get("environment_id"),
         "environment": env.name,
         "resolution": task["resolution"],
         "shape": list(grid.shape),
@@ -156,7 +169,8 @@ def summarise(outputs: Sequence[dict]) -> dict:
             "wavefront": _stats([w for out in outputs for w in out["wavefront_ms"]]),
         },
         "cspace": [
-            {"environment": out["environment"], "resolution": out["resolution"], "shape": out["shape"],
+            {"environment_id": out.get("environment_id"), "environment": out["environment"],
+             "resolution": out["resolution"], "shape": out["shape"],
              "build_ms": round(out["cspace_ms"], 3), **out["cspace_stats"]}
             for out in outputs
         ],
@@ -169,7 +183,8 @@ def checks(rows: Sequence[dict]) -> dict:
     """The experiment's promises, counted: every path verified, A*RR never above another planner."""
     by_query: dict[tuple, dict[str, dict]] = {}
     for row in rows:
-        by_query.setdefault((row["environment"], row["resolution"], row["query"]), {})[row["planner"]] = row
+        key = (row.get("environment_id"), row["environment"], row["resolution"], row["query"])
+        by_query.setdefault(key, {})[row["planner"]] = row
     astar_rr_worse = 0
     for planners in by_query.values():
         best = planners.get("astar_rr")

@@ -24,6 +24,7 @@ from pathlib import Path
 from .core.errors import InvalidInput
 
 EXIT_OK, EXIT_INVALID, EXIT_NO_PATH = 0, 2, 3
+#: The maps of a source checkout, for when the working directory has no environments/.
 ROOT_ENVIRONMENTS = Path(__file__).resolve().parents[2] / "environments"
 
 
@@ -40,8 +41,9 @@ def _configuration(text: str) -> tuple[float, ...]:
 
 
 def _environment_files(items: list[str]) -> list[Path]:
+    """The files named, folders expanded; none named: ./environments, else the checkout's."""
     if not items:
-        items = [str(ROOT_ENVIRONMENTS if ROOT_ENVIRONMENTS.is_dir() else Path("environments"))]
+        items = ["environments" if Path("environments").is_dir() else str(ROOT_ENVIRONMENTS)]
     files: list[Path] = []
     for item in items:
         path = Path(item)
@@ -114,26 +116,61 @@ def cmd_cspace(args) -> int:
     env = load_environment(args.environment)
     grid = make_grid(env, args.resolution, args.theta_steps, max_voxels=args.max_voxels)
     if not 0 <= args.layer < grid.nt:
-        raise InvalidInput("--layer", f"must be from 0 to {grid.nt - 1} for {grid.nt} θ-layers, got {args.layer}")
+        allowed = "must be 0 (this C-space has a single layer)" if grid.nt == 1 else \
+            f"must be from 0 to {grid.nt - 1} for {grid.nt} θ-layers"
+        raise InvalidInput("--layer", f"{allowed}, got {args.layer}")
     space = build(env, grid, args.mode)
     plot_layer(env, space, args.layer, args.png)
     print(f"wrote {args.png}: layer {args.layer} ({grid.theta_of(args.layer):g}°), free {100 * space.free_fraction()[args.layer]:.1f} %")
     return EXIT_OK
 
 
-def cmd_bench(args) -> int:
+class _TenthsProgress:
+    """Progress for a log or a pipe: one line at each tenth of the work (a bar is for terminals)."""
+
+    def __init__(self, total: int, desc: str, unit: str, file):
+        self.total, self.desc, self.unit, self.file = max(total, 1), desc, unit, file
+        self.done, self.shown, self.postfix = 0, 0, ""
+
+    def __enter__(self) -> "_TenthsProgress":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        pass
+
+    def set_postfix_str(self, text: str) -> None:
+        self.postfix = text
+
+    def update(self, count: int = 1) -> None:
+        self.done += count
+        tenth = min(10, self.done * 10 // self.total)
+        if tenth > self.shown and self.file is not None:
+            self.shown = tenth
+            where = f" ({self.postfix})" if self.postfix else ""
+            print(f"{self.desc}: {10 * tenth}% ({self.done}/{self.total} {self.unit}){where}", file=self.file, flush=True)
+
+
+def _progress(total: int, desc: str, unit: str, quiet: bool):
+    """A tqdm bar on a terminal, a line per tenth elsewhere, nothing when ``quiet``."""
+    if quiet or not sys.stderr.isatty():
+        return _TenthsProgress(total, desc, unit, None if quiet else sys.stderr)
     from tqdm import tqdm
 
+    return tqdm(total=total, desc=desc, unit=unit, file=sys.stderr)
+
+
+def cmd_bench(args) -> int:
     from . import bench
     from .core.environment import load_environment
 
-    environments = [load_environment(p) for p in _environment_files(args.environments)]
-    tasks = bench.make_tasks(environments, queries=args.queries, seed=args.seed,
+    files = _environment_files(args.environments)
+    environments = [load_environment(p) for p in files]
+    tasks = bench.make_tasks(environments, environment_ids=[str(p) for p in files], queries=args.queries, seed=args.seed,
                              resolutions=args.resolution or bench.DEFAULT_RESOLUTIONS, theta_steps=args.theta_steps,
                              verify=not args.no_verify)
     bench.warm_up()
     outputs = []
-    with tqdm(total=len(tasks) * args.queries, desc="bench", unit="query", file=sys.stderr, disable=args.quiet) as bar:
+    with _progress(len(tasks) * args.queries, "bench", "queries", args.quiet) as bar:
         for task in tasks:
             bar.set_postfix_str(f"{task['environment']['name']} @ {task['resolution']:g}")
             outputs.append(bench.run_task(task, progress=bar.update))

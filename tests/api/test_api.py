@@ -319,6 +319,18 @@ def test_wavefront_layer_counts_moves_from_the_goal(client, stored_env):
     assert min(v for row in other["values"] for v in row if v >= 0) > 0
 
 
+def test_a_map_uploaded_twice_is_benchmarked_as_two_environments(client):
+    # Regression: rows were keyed by name, so two uploads of one map pooled their queries.
+    first, second = (client.upload_environment(small_env(name="twice")) for _ in range(2))
+    job = client.submit_benchmark(environment_ids=[first["id"], second["id"]], queries=2, seed=1,
+                                  resolutions=[1.0], theta_steps=8)
+    assert client.wait(job["id"], timeout=180)["status"] == "succeeded"
+    result = client.result(job["id"])
+    assert result["checks"]["queries"] == 4 and result["checks"]["paths"] == 4 * len(PLANNERS)
+    assert {row["environment_id"] for row in result["rows"]} == {first["id"], second["id"]}
+    assert [(g["environment_id"], g["environment"]) for g in result["cspace"]] == [(first["id"], "twice"), (second["id"], "twice")]
+
+
 def test_benchmark_fans_out_and_summarises(client):
     first = client.upload_environment(small_env(name="bench-a"))
     second = client.upload_environment(small_env(name="bench-b", goal=[18, 2, 0]))

@@ -87,7 +87,31 @@ def test_bench_json_shape_and_files(tmp_path):
     assert set(doc["tables"]) == {"reconfigurations", "time_ms", "length"}
     assert set(doc["tables"]["reconfigurations"]["rg"]) >= {"mean", "max", "min", "std"}
     assert set(doc["timings_ms"]) == {"cspace", "wavefront"}
+    assert {row["environment_id"] for row in doc["rows"]} == {str(ENV / "survey-square.json"), str(ENV / "d-symmetric-corridors.json")}
     assert len(doc["rows"]) == 2 * 2 * 2 * 7
     assert set(doc["rows"][0]) >= {"environment", "resolution", "query", "planner", "found", "reconfigurations", "length", "time_ms"}
     assert doc["checks"]["unverified"] == 0 and doc["checks"]["astar_rr_beaten"] == 0
     assert (tmp_path / "rows.csv").exists() and (tmp_path / "tables.csv").exists() and (tmp_path / "bench.json").exists()
+
+
+def test_bench_and_figures_default_to_the_working_directorys_environments(tmp_path):
+    # Regression: both read the checkout's maps even where the working directory had its own.
+    (tmp_path / "environments").mkdir()
+    own = json.loads((ENV / "survey-square.json").read_text()) | {"name": "my-own-map"}
+    (tmp_path / "environments" / "mine.json").write_text(json.dumps(own))
+    run = lambda *args: subprocess.run([sys.executable, "-m", "planlab.cli", *args], capture_output=True, text=True,
+                                       cwd=tmp_path)
+    bench = run("bench", "--queries", "1", "--resolution", "1", "--theta-steps", "8", "--json", "--quiet")
+    assert bench.returncode == 0, bench.stderr
+    assert {row["environment"] for row in json.loads(bench.stdout)["rows"]} == {"my-own-map"}
+    figures = run("figures", "--out", "figs", "--resolution", "1")
+    assert figures.returncode == 0, figures.stderr
+    assert sorted(p.name for p in (tmp_path / "figs").glob("*.json")) == ["mine.json"]
+
+
+def test_bench_progress_off_a_terminal_is_a_line_per_tenth(tmp_path):
+    proc = planlab("bench", ENV / "survey-square.json", "--queries", "20", "--resolution", "2", "--theta-steps", "8",
+                   "--json", check=0)
+    lines = [line for line in proc.stderr.splitlines() if line.startswith("bench:")]
+    assert 1 <= len(lines) <= 10 and lines[-1].startswith("bench: 100% (20/20 queries)"), proc.stderr
+    assert "\r" not in proc.stderr

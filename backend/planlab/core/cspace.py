@@ -84,8 +84,8 @@ class CSpace:
         return self.bits.reshape(-1)
 
     def free_fraction(self) -> list[float]:
-        """Share of free voxels in each θ-layer."""
-        return [float(x) for x in 1.0 - self.occupancy.reshape(self.grid.nt, -1).mean(axis=1)]
+        """Share of free voxels in each θ-layer (6 decimals: a share, not a float's last bits)."""
+        return [round(float(x), 6) for x in 1.0 - self.occupancy.reshape(self.grid.nt, -1).mean(axis=1)]
 
     def flat_index(self, voxel: tuple[int, int, int]) -> int:
         k, j, i = voxel

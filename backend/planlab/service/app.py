@@ -249,7 +249,7 @@ class Service:
         if resolutions:
             options["resolutions"] = list(resolutions)
         try:
-            bench_tasks = bench.make_tasks(environments, **options)
+            bench_tasks = bench.make_tasks(environments, environment_ids=environment_ids, **options)
         except InvalidInput as error:
             raise refine(error) from None
         request = {"tasks": bench_tasks, "environment_ids": environment_ids, **options}
