@@ -282,10 +282,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--theta-steps", type=int)
     p.set_defaults(func=cmd_figures)
 
-    p = sub.add_parser("workbench", help="the browser workbench (viser) for an API: --api URL [--host H] [--port P]",
-                       add_help=False)
-    p.add_argument("workbench_args", nargs=argparse.REMAINDER)
-    p.set_defaults(func=cmd_workbench)
+    # Listed here; its arguments are the workbench's own parser's (see main): argparse's
+    # REMAINDER would not take leading options such as --api.
+    sub.add_parser("workbench", help="the browser workbench (viser) for an API: --api URL [--host H] [--port P]",
+                   add_help=False)
 
     try:
         from . import cli_service
@@ -296,13 +296,12 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def cmd_workbench(args) -> int:
-    from planlab_workbench import cli_main
-
-    return cli_main(args.workbench_args)
-
-
 def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if argv[:1] == ["workbench"]:  # the workbench parses its own options (and loads viser only now)
+        from planlab_workbench import cli_main
+
+        return cli_main(argv[1:])
     parser = build_parser()
     args = parser.parse_args(argv)
     try:

@@ -115,3 +115,24 @@ def test_bench_progress_off_a_terminal_is_a_line_per_tenth(tmp_path):
     lines = [line for line in proc.stderr.splitlines() if line.startswith("bench:")]
     assert 1 <= len(lines) <= 10 and lines[-1].startswith("bench: 100% (20/20 queries)"), proc.stderr
     assert "\r" not in proc.stderr
+
+
+def test_the_documented_workbench_command_starts_with_leading_options():
+    # Regression: `planlab workbench --api URL --port P` exited with "unrecognized arguments: --api".
+    import socket
+
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        port = probe.getsockname()[1]
+    command = [str(Path(sys.executable).parent / "planlab"), "workbench", "--api", "http://127.0.0.1:9", "--port", str(port)]
+    process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, cwd=ROOT)
+    try:
+        seen = []
+        for line in process.stdout:  # viser's banner comes first
+            seen.append(line)
+            if line.startswith("planlab workbench: ") or len(seen) > 60:
+                break
+        assert seen[-1].startswith("planlab workbench: http://") and "(API http://127.0.0.1:9)" in seen[-1], seen
+    finally:
+        process.terminate()
+        process.wait(timeout=30)
