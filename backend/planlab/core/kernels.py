@@ -16,6 +16,8 @@ Directions are numbered 0:+x 1:-x 2:+y 3:-y 4:+θ 5:-θ (see ``grid.DIRECTIONS``
 
 from __future__ import annotations
 
+import threading
+
 import numpy as np
 from numba import njit
 
@@ -24,6 +26,25 @@ EDGE_X = np.uint8(2)
 EDGE_Y = np.uint8(4)
 EDGE_T = np.uint8(8)
 UNREACHED = np.int32(-1)
+
+_scratch = threading.local()
+
+
+def sparse_index(name: str, size: int) -> np.ndarray:
+    """A reusable int32 array of ``size`` for the index of a sparse set, this thread's own.
+
+    A sparse set stores ``members[p] = v`` and ``index[v] = p``; ``v`` is a member iff
+    ``p < count and members[p] == v``, whatever the rest of ``index`` holds, so the
+    index needs no initialising and can be reused from one search to the next as it
+    is: a search pays for the states it touches, not for the grid (a fresh array of
+    6 n entries costs a page fault for every page first touched).
+    """
+    pool = _scratch.__dict__.setdefault("pool", {})
+    array = pool.get(name)
+    if array is None or array.shape[0] < size:
+        array = np.empty(size, dtype=np.int32)
+        pool[name] = array
+    return array[:size]
 
 
 # --------------------------------------------------------------------------- geometry
@@ -533,7 +554,7 @@ def reach_descent(bits, dist, start, nt, ny, nx, order, privileged, bonus):
 
 
 @njit(cache=True)
-def route_graph(bits, dist, start, nt, ny, nx, order):
+def route_graph(bits, dist, start, nt, ny, nx, order, slot):
     """Algorithm 1 (RG): breadth-first over maximal decreasing straight runs.
 
     Nodes are turning points; from each node every decreasing direction is followed
@@ -543,15 +564,19 @@ def route_graph(bits, dist, start, nt, ny, nx, order):
     the start's direction is -1.
     """
     n = bits.shape[0]
-    parent = np.full(n, -1, dtype=np.int64)
-    via = np.full(n, -1, dtype=np.int8)
-    seen = np.zeros(n, dtype=np.bool_)
+    # The queue is the set of nodes seen: ``slot[v]`` is v's position in it (``slot``'s
+    # contents do not matter: valid iff it points back at v; see :func:`sparse_index`),
+    # parent and run direction by position.
     queue = np.empty(n, dtype=np.int64)
+    parent = np.empty(n, dtype=np.int32)
+    via = np.empty(n, dtype=np.int8)
     head = 0
     tail = 1
     queue[0] = start
-    seen[start] = True
-    goal = start if dist[start] == 0 else -1
+    slot[start] = 0
+    parent[0] = -1
+    via[0] = -1
+    goal = 0 if dist[start] == 0 else -1
     expanded = 0
     while head < tail and goal < 0:
         node = queue[head]
@@ -565,29 +590,29 @@ def route_graph(bits, dist, start, nt, ny, nx, order):
                 if nb < 0 or not (0 <= dist[nb] < dist[cur]):
                     break
                 cur = nb
-            if cur != node and not seen[cur]:
-                seen[cur] = True
-                parent[cur] = node
-                via[cur] = d
+            if cur != node and _member(slot, queue, tail, cur) < 0:
+                slot[cur] = tail
                 queue[tail] = cur
+                parent[tail] = head - 1
+                via[tail] = d
                 tail += 1
                 if dist[cur] == 0:
-                    goal = cur
+                    goal = tail - 1
                     break
     if goal < 0:
         return np.empty(0, dtype=np.int64), np.empty(0, dtype=np.int8), expanded
     count = 1
-    v = goal
-    while v != start:
-        v = parent[v]
+    p = goal
+    while parent[p] >= 0:
+        p = parent[p]
         count += 1
     turns = np.empty(count, dtype=np.int64)
     dirs = np.empty(count, dtype=np.int8)
-    v = goal
+    p = goal
     for idx in range(count - 1, -1, -1):
-        turns[idx] = v
-        dirs[idx] = via[v]
-        v = parent[v]
+        turns[idx] = queue[p]
+        dirs[idx] = via[p]
+        p = parent[p]
     return turns, dirs, expanded
 
 
@@ -683,7 +708,7 @@ def _astar_h(v, nx, ny, nt, plane, gi, gj, gk, w_move, w_turn, hfield, h_scale):
 
 
 @njit(cache=True)
-def astar_distance(bits, start, goal, nt, ny, nx, w_move, w_turn, record, hfield, h_scale):
+def astar_distance(bits, start, goal, nt, ny, nx, w_move, w_turn, record, hfield, h_scale, slot):
     """Classical A* over the 6-neighbourhood (A*C).
 
     Moves cost ``w_move`` per cell in x or y and ``w_turn`` per θ-layer.  The
@@ -693,14 +718,20 @@ def astar_distance(bits, start, goal, nt, ny, nx, w_move, w_turn, record, hfield
     and the cost found is optimal; with unit weights the second term is the exact
     cost-to-go, so only voxels of optimal paths are expanded.  Voxels the wavefront
     marks unreachable are never queued.  An empty ``hfield`` leaves the first term.
-    Ties in f prefer the larger g.  Returns
-    ``(voxel sequence, cost, expanded, expansion order[:record])``.
+    Ties in f prefer the larger g.
+
+    The voxels touched are kept in a sparse set over ``slot`` (``n`` int32 whose
+    contents do not matter: see :func:`sparse_index`), so a search that touches few
+    voxels costs little whatever the grid's size.
+    Returns ``(voxel sequence, cost, expanded, expansion order[:record])``.
     """
-    n = bits.shape[0]
     plane = ny * nx
-    g = np.full(n, np.inf)
-    closed = np.zeros(n, dtype=np.bool_)
-    came = np.empty(n, dtype=np.int64)  # read only where g is finite
+    capacity = 4096
+    members = np.empty(capacity, dtype=np.int64)
+    g = np.empty(capacity)
+    came = np.empty(capacity, dtype=np.int64)  # predecessor voxel
+    closed = np.empty(capacity, dtype=np.bool_)
+    count = 0
     order = np.empty(max(record, 1), dtype=np.int64)
     gi = goal % nx
     gj = (goal // nx) % ny
@@ -710,7 +741,12 @@ def astar_distance(bits, start, goal, nt, ny, nx, w_move, w_turn, record, hfield
     ties = np.empty(1024)
     vals = np.empty(1024, dtype=np.int64)
     size = 0
-    g[start] = 0.0
+    slot[start] = 0
+    members[0] = start
+    g[0] = 0.0
+    came[0] = start
+    closed[0] = False
+    count = 1
     h0 = _astar_h(start, nx, ny, nt, plane, gi, gj, gk, w_move, w_turn, hfield, h_scale)
     keys, ties, vals, size = _heap_push(keys, ties, vals, size, h0, 0.0, start)
     expanded = 0
@@ -718,9 +754,10 @@ def astar_distance(bits, start, goal, nt, ny, nx, w_move, w_turn, record, hfield
     nbs = np.empty(6, dtype=np.int64)
     while size > 0:
         cur, size = _heap_pop(keys, ties, vals, size)
-        if closed[cur]:
+        pc = _member(slot, members, count, cur)
+        if closed[pc]:
             continue
-        closed[cur] = True
+        closed[pc] = True
         if expanded < record:
             order[expanded] = cur
         expanded += 1
@@ -728,29 +765,53 @@ def astar_distance(bits, start, goal, nt, ny, nx, w_move, w_turn, record, hfield
             found = True
             break
         neighbours(cur, bits, nt, ny, nx, nbs)
+        gc = g[pc]
         for d in range(6):
             nb = nbs[d]
-            if nb < 0 or closed[nb] or (pruned and hfield[nb] < 0):
+            if nb < 0 or (pruned and hfield[nb] < 0):
                 continue
-            cost = g[cur] + (w_move if d < 4 else w_turn)
-            if cost < g[nb]:
-                g[nb] = cost
-                came[nb] = cur
-                h = _astar_h(nb, nx, ny, nt, plane, gi, gj, gk, w_move, w_turn, hfield, h_scale)
-                keys, ties, vals, size = _heap_push(keys, ties, vals, size, cost + h, -cost, nb)
+            cost = gc + (w_move if d < 4 else w_turn)
+            pn = _member(slot, members, count, nb)
+            if pn >= 0:
+                if closed[pn] or cost >= g[pn]:
+                    continue
+            else:
+                if count == capacity:
+                    capacity *= 2
+                    members = _grown(members, count, capacity)
+                    g = _grown(g, count, capacity)
+                    came = _grown(came, count, capacity)
+                    closed = _grown(closed, count, capacity)
+                pn = count
+                slot[nb] = pn
+                members[pn] = nb
+                closed[pn] = False
+                count += 1
+            g[pn] = cost
+            came[pn] = cur
+            h = _astar_h(nb, nx, ny, nt, plane, gi, gj, gk, w_move, w_turn, hfield, h_scale)
+            keys, ties, vals, size = _heap_push(keys, ties, vals, size, cost + h, -cost, nb)
     if not found:
         return np.empty(0, dtype=np.int64), np.inf, expanded, order[: min(expanded, record)]
-    count = 1
+    path_count = 1
     v = goal
     while v != start:
-        v = came[v]
-        count += 1
-    path = np.empty(count, dtype=np.int64)
+        v = came[_member(slot, members, count, v)]
+        path_count += 1
+    path = np.empty(path_count, dtype=np.int64)
     v = goal
-    for idx in range(count - 1, -1, -1):
+    for idx in range(path_count - 1, -1, -1):
         path[idx] = v
-        v = came[v] if idx > 0 else v
-    return path, g[goal], expanded, order[: min(expanded, record)]
+        v = came[_member(slot, members, count, v)]
+    return path, g[_member(slot, members, count, goal)], expanded, order[: min(expanded, record)]
+
+
+@njit(cache=True)
+def _grown(values, count, capacity):
+    """``values[:count]`` in a new array of ``capacity`` (the rest uninitialised)."""
+    out = np.empty(capacity, dtype=values.dtype)
+    out[:count] = values[:count]
+    return out
 
 
 @njit(cache=True)
@@ -835,8 +896,17 @@ def _member(slot, members, count, t):
     return -1
 
 
+@njit(cache=True, inline="always")
+def _key_of(vslot, vmembers, vkeys, vcount, v, missing):
+    """The value stored for ``v`` in a sparse map, or ``missing``."""
+    p = vslot[v]
+    if 0 <= p < vcount and vmembers[p] == v:
+        return vkeys[p]
+    return missing
+
+
 @njit(cache=True)
-def astar_turns(bits, start, goal, nt, ny, nx, record, links):
+def astar_turns(bits, start, goal, nt, ny, nx, record, links, slot, vslot):
     """Fewest reconfigurations, then fewest moves (A*RR), by a lexicographic bucket search.
 
     The state is (voxel, direction of the move that entered it), so the search may
@@ -860,8 +930,10 @@ def astar_turns(bits, start, goal, nt, ny, nx, record, links):
     more moves.
 
     Only the few states touched are stored, in a sparse set over the 6 n state
-    indices (``direction * n + voxel``): its index array is allocated but never
-    initialised, so its cost is the pages actually touched.  A state's (level, moves)
+    indices (``direction * n + voxel``) whose index array is ``slot`` (6 n int32), and
+    each voxel's first settled key in one over ``vslot`` (n int32); neither needs
+    initialising (see :func:`sparse_index`), so the cost is that of the states
+    touched, whatever the grid's size.  A state's (level, moves)
     is packed in one int64 ``level << 32 | moves``, with a settled flag in bit 62.
     Returns ``(voxel sequence, turns, moves, states settled, expansion order[:record])``.
     """
@@ -877,13 +949,15 @@ def astar_turns(bits, start, goal, nt, ny, nx, record, links):
     settled_bit = np.int64(1) << 62
     low = np.int64(0xFFFFFFFF)
     unseen = settled_bit - 1
-    slot = np.empty(n * 6, dtype=np.int32)
     capacity = 4096
     members = np.empty(capacity, dtype=np.int64)
     key = np.empty(capacity, dtype=np.int64)
     came = np.empty(capacity, dtype=np.int8)  # direction of the predecessor state; -1: the start
     count = 0
-    voxel_key = np.full(n, unseen, dtype=np.int64)  # (level, moves) of each voxel's first settled state
+    # (level, moves) of each voxel's first settled state, in a sparse map like the states'
+    vmembers = np.empty(1024, dtype=np.int64)
+    vkeys = np.empty(1024, dtype=np.int64)
+    vcount = 0
     plane = ny * nx
     gi = goal % nx
     gj = (goal // nx) % ny
@@ -932,11 +1006,17 @@ def astar_turns(bits, start, goal, nt, ny, nx, record, links):
             din = s // n
             v = s - din * n
             m0 = ks & low
-            vk = voxel_key[v]
+            vk = _key_of(vslot, vmembers, vkeys, vcount, v, unseen)
             if (vk >> 32) < level and (vk & low) <= m0:
                 continue  # dominated by the voxel's earlier state
             if vk == unseen:
-                voxel_key[v] = ks
+                if vcount == vmembers.shape[0]:
+                    vmembers = _grown(vmembers, vcount, 2 * vcount)
+                    vkeys = _grown(vkeys, vcount, 2 * vcount)
+                vslot[v] = vcount
+                vmembers[vcount] = v
+                vkeys[vcount] = ks
+                vcount += 1
             if settled < record:
                 order[settled] = v
             settled += 1
@@ -955,7 +1035,7 @@ def astar_turns(bits, start, goal, nt, ny, nx, record, links):
                 lt = level if d == din else level + 1
                 if lt + links[nb] - 1 > bound:
                     continue
-                vk = voxel_key[nb]
+                vk = _key_of(vslot, vmembers, vkeys, vcount, nb, unseen)
                 if (vk >> 32) < level and (vk & low) <= m:
                     continue  # dominated: the voxel was settled with no more moves at a lower level
                 if d != din and (vk >> 32) == level and (vk & low) <= m:

@@ -81,7 +81,7 @@ def plan_astar_c(problem, space, params: AstarCParams) -> PlanResult:
     voxels, cost, expanded, order = kernels.astar_distance(
         bits, problem.start_flat, problem.goal_flat, nt, ny, nx,
         params.translation_cost, params.rotation_cost, params.record_expansion,
-        hfield, min(params.translation_cost, params.rotation_cost),
+        hfield, min(params.translation_cost, params.rotation_cost), kernels.sparse_index("astar_c", nt * ny * nx),
     )
     elapsed = (time.perf_counter() - started) * 1000.0
     if len(voxels) == 0:
@@ -97,7 +97,8 @@ def plan_astar_rr(problem, space, params: AstarRRParams) -> PlanResult:
     bits, nt, ny, nx = grid_args(space)
     links = problem.links  # fewest straight segments to the goal: the exact turn count, and the pruning bound
     voxels, turns, moves, expanded, order = kernels.astar_turns(
-        bits, problem.start_flat, problem.goal_flat, nt, ny, nx, params.record_expansion, links
+        bits, problem.start_flat, problem.goal_flat, nt, ny, nx, params.record_expansion, links,
+        kernels.sparse_index("astar_rr_states", 6 * nt * ny * nx), kernels.sparse_index("astar_rr_voxels", nt * ny * nx),
     )
     elapsed = (time.perf_counter() - started) * 1000.0
     if len(voxels) == 0:

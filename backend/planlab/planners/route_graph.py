@@ -34,7 +34,8 @@ def plan_rg(problem, space, params: RgParams) -> PlanResult:
     if reason := problem.unreachable_reason:
         return not_found("rg", reason)
     bits, nt, ny, nx = grid_args(space)
-    turns, dirs, expanded = kernels.route_graph(bits, problem.wavefront, problem.start_flat, nt, ny, nx, params.order_array())
+    turns, dirs, expanded = kernels.route_graph(bits, problem.wavefront, problem.start_flat, nt, ny, nx,
+                                                params.order_array(), kernels.sparse_index("rg", nt * ny * nx))
     voxels = kernels.expand_runs(turns, dirs, nt, ny, nx)
     result = from_voxels("rg", space, voxels, time_ms=(time.perf_counter() - started) * 1000.0, expanded=int(expanded))
     result.extra["route_graph_depth"] = int(len(turns) - 1)
