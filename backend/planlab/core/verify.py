@@ -30,26 +30,39 @@ Every move is covered by convex polygons, each with the clearance it must keep:
   ρ·Δφ²/8`` from the true swept region).  ``ρ·Δφ²/8`` is at least the reference's
   sagitta ``ρ·(1 - cos(Δφ/2))``, so with the same samples these covers contain the
   reference's: whatever is accepted here the reference accepts too.
-* A footprint of radius 0 (point and disc robots) does not move when it turns, so
-  its rotations are covered exactly like translations (the reference sampled them).
+* A footprint of radius 0 (point and disc robots: one point at the reference point)
+  does not move when it turns, so its rotations are covered exactly, like
+  translations (the reference sampled them).
 * The start pose is covered by the footprint where it stands.
 
 The bounds are a box: a cover with clearance ``d`` lies in it iff all its vertices
 lie in the box shrunk by ``d``, a numpy comparison.
 
-Speed: all covers of a path are built at once in numpy; obstacles whose bounding
-boxes are out of a cover's reach are discarded in numpy; shapely builds polygons only
-for the covers that remain and tests all (cover, obstacle) pairs in one vectorised
-``dwithin`` against prepared obstacles.  There is no buffering and no union.  A
-500-move path costs a few milliseconds instead of the reference's 70-200
-(``benchmarks/verify_speed.py``).
+Speed: all covers of a path are built at once in numpy, laid out (vertex, cover) so
+that numpy reduces over short leading axes.  A screen in numpy then rules out the
+(cover, obstacle) pairs that cannot touch: bounding boxes grown by the clearance,
+then separating axes (an obstacle's convex pieces' edge normals, then the cover's
+own), where a gap above the clearance on any unit axis proves a distance above it.
+It never decides a hit: shapely builds polygons only for the covers left and tests
+the pairs left in one vectorised ``dwithin``.  Building every cover in shapely and
+querying an STRtree with ``dwithin`` was the first idea, but making a polygon costs
+1-2 µs, a convex hull about 7 µs and a ``dwithin`` a few, per cover, which alone is
+several milliseconds for 500 moves; the screen leaves a few dozen pairs.  There is no
+buffering and no union.  A 500-move path costs 1-4 ms instead of the reference's
+10-450 (``benchmarks/verify_speed.py``).
 
-Against the reference (:mod:`planlab.core._verify_reference`, buffers with inscribed
-polygons, 32 segments per quarter circle for the margin and 4 for the sagitta), the
-only difference is in the safe direction: it accepts clearances down to
-``margin·cos(π/128)`` (``3·10⁻⁴·margin`` short of the margin, plus about 2 % of the
-sagitta in rotations) that are rejected here, except for turning point and disc
-robots, where it added a sagitta that is not needed.
+The report is the reference's: the first failing move in path order (a merged run of
+translations is reported from its first move to its last), ``"bounds"`` before any
+obstacle, and of several obstacles the lowest index (``env.label``); a start pose in
+collision is move 0 ``"at"`` it.
+
+Against the reference (:mod:`planlab.core._verify_reference`, which buffers with
+inscribed polygons, 32 segments per quarter circle for the margin and 4 for the
+sagitta): this verifier is never more permissive, except for turning point and disc
+robots, where the reference added a sagitta that is not needed; and it is stricter
+only by what those polygons lose: clearances between ``margin·cos(π/128)``
+(``3·10⁻⁴·margin`` short of the margin) and the margin, plus about 2 % of the sagitta
+in rotations, pass there and fail here (``tests/core/test_verify_fast.py``).
 
 >>> from planlab.core.environment import parse_environment
 >>> env = parse_environment({"bounds": [0, 0, 10, 10], "robot": {"kind": "point"},
@@ -227,10 +240,7 @@ class _ObstacleScreen:
     def __init__(self, obstacles: np.ndarray):
         rings, owner = [], []
         for index, polygon in enumerate(obstacles):
-            hull = shapely.convex_hull(polygon)
-            convex = hull.area - polygon.area <= 1e-12 * max(polygon.area, 1e-300)
-            parts = [hull] if convex else shapely.get_parts(shapely.constrained_delaunay_triangles(polygon))
-            for part in parts:
+            for part in _convex_cover(polygon):
                 rings.append(ccw(part.exterior.coords))
                 owner.append(index)
         size = max((len(r) for r in rings), default=3)
@@ -254,18 +264,37 @@ class _ObstacleScreen:
         r = reach + SCREEN_SLACK
         piece, cover = np.nonzero((box[0] - r <= self.box[2][:, None]) & (box[2] + r >= self.box[0][:, None])
                                   & (box[1] - r <= self.box[3][:, None]) & (box[3] + r >= self.box[1][:, None]))
-        if not cover.size:
-            return cover, piece
+        # the obstacle piece's edge normals rule out most pairs; the cover's axes are tried on the rest
         px, py = x[:, cover], y[:, cover]
-        nx, ny = self.nx[:, piece], self.ny[:, piece]
-        beyond_obstacle = ((px[None] * nx[:, None] + py[None] * ny[:, None]).min(axis=1) - self.offset[:, piece]).max(axis=0)
+        gap = _min_projection(px, py, self.nx[:, piece], self.ny[:, piece]) - self.offset[:, piece]
+        close = gap.max(axis=0, initial=-np.inf) <= r[cover]
+        piece, cover, px, py = piece[close], cover[close], px[:, close], py[:, close]
         ux, uy = axes[0][:, cover], axes[1][:, cover]
-        ox, oy = self.x[:, piece], self.y[:, piece]
-        beyond_cover = ((ox[None] * ux[:, None] + oy[None] * uy[:, None]).min(axis=1)
-                        - (px[None] * ux[:, None] + py[None] * uy[:, None]).max(axis=1)).max(axis=0)
-        keep = np.maximum(beyond_obstacle, beyond_cover) <= r[cover]
-        pairs = np.unique(cover[keep] * self.count + self.owner[piece[keep]])
+        gap = _min_projection(self.x[:, piece], self.y[:, piece], ux, uy) + _min_projection(px, py, -ux, -uy)
+        close = gap.max(axis=0, initial=-np.inf) <= r[cover]
+        pairs = np.unique(cover[close] * self.count + self.owner[piece[close]])
         return pairs // self.count, pairs % self.count
+
+
+def _min_projection(px: np.ndarray, py: np.ndarray, ux: np.ndarray, uy: np.ndarray) -> np.ndarray:
+    """``(axes, n)``: for each column, the least projection of the points ``(px, py)`` ``(points, n)``
+    on each axis ``(ux, uy)`` ``(axes, n)`` (a running minimum: no ``(axes, points, n)`` temporary)."""
+    least = np.full(ux.shape, np.inf)
+    for x, y in zip(px, py):
+        np.minimum(least, ux * x + uy * y, out=least)
+    return least
+
+
+def _convex_cover(polygon) -> list:
+    """Convex polygons whose union contains ``polygon``: itself when convex, else its
+    triangles (its hull if they do not add up to its area: the screen must stay sound)."""
+    hull = shapely.convex_hull(polygon)
+    if hull.area - polygon.area <= 1e-12 * polygon.area:
+        return [hull]
+    triangles = shapely.get_parts(shapely.constrained_delaunay_triangles(polygon))
+    if abs(float(shapely.area(triangles).sum()) - polygon.area) > 1e-9 * polygon.area:
+        return [hull]
+    return list(triangles)
 
 
 def _configurations(path) -> np.ndarray:
