@@ -123,12 +123,13 @@ def wait_until(predicate: Callable[[], bool], timeout: float, what: str) -> None
 class Server:
     """A documented server command, started as a subprocess (its own process group) on free ports."""
 
-    def __init__(self, command: dc.Command, ctx: Context, data_dir: Path, api_port: int, workbench_port: int):
+    def __init__(self, command: dc.Command, ctx: Context, data_dir: Path, api_port: int, workbench_port: int,
+                 **settings: str):
         self.command, self.api_port, self.workbench_port = command, api_port, workbench_port
         self.text = dc.substitute_ports(command.text, api_port, workbench_port)
         self.log = data_dir / "server.log"
         data_dir.mkdir(parents=True, exist_ok=True)
-        env = dict(ctx.env, PLANLAB_DATA_DIR=str(data_dir))
+        env = dict(ctx.env, PLANLAB_DATA_DIR=str(data_dir), **settings)
         with self.log.open("wb") as out:
             self.process = subprocess.Popen(["bash", "-c", self.text], cwd=ctx.workdir, env=env, stdout=out,
                                             stderr=subprocess.STDOUT, start_new_session=True)
@@ -446,7 +447,8 @@ def test_server_command(command, served, context, tmp_path):
         command = dc.Command(command.doc, command.line, dc.instantiate(command.text), command.source, command.block)
     starts_api = dc.subcommand(command.words) in {("planlab", "serve"), ("planlab", "api")}
     api_port = free_port() if starts_api else served.api_port
-    server = Server(command, context, tmp_path / "data", api_port, free_port())
+    # a second API beside the shared one: one worker is enough to answer, and spares the machine's cores
+    server = Server(command, context, tmp_path / "data", api_port, free_port(), PLANLAB_WORKERS="1")
     try:
         if starts_api:
             server.wait_for(f"http://127.0.0.1:{api_port}/readyz")
