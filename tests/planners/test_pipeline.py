@@ -181,3 +181,43 @@ def test_astar_c_with_the_wavefront_expands_only_optimal_voxels_and_keeps_the_co
     assert guided.metrics.cost == paper.metrics.cost == guided.metrics.moves
     assert guided.metrics.expanded == guided.metrics.moves + 1  # the exact cost-to-go: no detour expanded
     assert paper.metrics.expanded > 10 * guided.metrics.expanded
+
+
+def test_astar_c_with_dear_rotations_detours_rather_than_turning_through_the_gap():
+    # Through the gap the box must turn to 90° and back (few moves, dear); around the
+    # wall's end it never turns (many cheap moves).  The wavefront counts moves, so it
+    # is admissible only scaled by the cheaper move: scaled by the dearer one, A* would
+    # follow the fewest moves through the gap.
+    env = parse_environment({
+        "bounds": [0, 0, 40, 40],
+        "obstacles": [{"id": "wall-west", "polygon": [[0, 19], [13.5, 19], [13.5, 21], [0, 21]]},
+                      {"id": "wall-east", "polygon": [[16.5, 19], [30, 19], [30, 21], [16.5, 21]]}],
+        "robot": {"kind": "polygon", "footprint": [[-2, -0.5], [2, -0.5], [2, 0.5], [-2, 0.5]], "margin": 0.0},
+        "start": [15, 10, 0], "goal": [15, 30, 0]})
+    space = build(env, make_grid(env, 1.0, 24))
+    gap = planlab.plan(env, "astar_c", space=space)
+    assert gap.metrics.rotation_deg > 0  # with unit costs the fewest moves turn through the gap
+    dear = {"translation_cost": 0.2, "rotation_cost": 5.0}
+    guided = planlab.plan(env, "astar_c", space=space, **dear)
+    paper = planlab.plan(env, "astar_c", space=space, heuristic="manhattan", **dear)
+    assert guided.verified and guided.metrics.rotation_deg == 0  # the detour
+    assert guided.metrics.cost == pytest.approx(paper.metrics.cost, rel=1e-12)
+
+
+@pytest.mark.parametrize("translation_cost, rotation_cost", [(0.2, 5.0), (5.0, 0.2), (1.0, 3.0)])
+def test_astar_c_guided_by_the_wavefront_stays_optimal_under_any_weights(translation_cost, rotation_cost):
+    # The wavefront counts moves: scaled by the cheaper move it is admissible; scaled by
+    # the dearer one it would not be (and A* would return dearer paths).
+    env = load_environment(ENVIRONMENTS / "c-two-gaps.json")
+    space = build(env, make_grid(env, 2.0, 24))
+    rng = np.random.default_rng(7)
+    weights = {"translation_cost": translation_cost, "rotation_cost": rotation_cost}
+    for start, goal in zip(*[iter(_free_configurations(env, rng, 12))] * 2):
+        try:
+            guided = planlab.plan(env, "astar_c", space=space, start=start, goal=goal, **weights)
+        except InvalidInput:
+            continue
+        paper = planlab.plan(env, "astar_c", space=space, start=start, goal=goal, heuristic="manhattan", **weights)
+        assert guided.found == paper.found
+        if guided.found:
+            assert guided.metrics.cost == pytest.approx(paper.metrics.cost, rel=1e-12)
