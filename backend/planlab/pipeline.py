@@ -263,7 +263,7 @@ def connected(result: PlanResult, connection: Connection) -> PlanResult:
 
 
 def _connect_segment(a: Configuration, b: Configuration) -> Segment:
-    return Segment(direction="connect", moves=1, start=[round(v, 9) for v in a], end=[round(v, 9) for v in b])
+    return Segment.model_construct(direction="connect", moves=1, start=[round(v, 9) for v in a], end=[round(v, 9) for v in b])
 
 
 # --------------------------------------------------------------------------- planning

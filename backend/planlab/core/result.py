@@ -109,7 +109,9 @@ def from_voxels(
     for index in range(1, len(directions) + 1):
         if index == len(directions) or directions[index] != directions[start]:
             segments.append(
-                Segment(direction=DIRECTIONS[directions[start]], moves=index - start, start=path[start], end=path[index])
+                # built from checked voxels: no validation pass (hundreds per path)
+                Segment.model_construct(direction=DIRECTIONS[directions[start]], moves=index - start,
+                                        start=path[start], end=path[index])
             )
             start = index
     translations = int(np.count_nonzero(directions < 4))
