@@ -1,4 +1,5 @@
-"""The fast verifier against the reference (the first, buffering verifier) on random paths.
+"""The fast verifier against the reference (the first, buffering verifier) on random paths,
+and against exact geometry (shapely distances of exact sweeps, densely sampled turns).
 
 What must hold, for every path in every environment:
 
@@ -23,11 +24,13 @@ import dataclasses
 import math
 
 import numpy as np
-from hypothesis import HealthCheck, given, settings
+import shapely
+from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 from planlab.core._verify_reference import ReferenceVerifier
 from planlab.core.environment import parse_environment
+from planlab.core.geometry import place
 from planlab.core.verify import PathVerifier
 
 SIZE = 20.0
@@ -127,3 +130,62 @@ def test_the_random_cases_are_not_all_alike():
         fast, _ = check_against_reference(env, random_path(rng, turns=True))
         outcomes.add("ok" if fast.ok else ("bounds" if fast.failure["hits"] == "bounds" else "obstacle"))
     assert outcomes == {"ok", "bounds", "obstacle"}
+
+
+# --------------------------------------------------------------------------- against exact geometry
+
+def oracle_env(rng: np.random.Generator, robot: dict):
+    """One obstacle (often not convex) near the middle of a box so large that only the obstacle counts."""
+    obstacle = star(rng, rng.uniform(8, 12, 2), rng.uniform(1.0, 3.0), rng.random() < 0.3)
+    return obstacle, lambda margin: parse_environment(
+        {"bounds": [-100, -100, 120, 120], "obstacles": [{"polygon": obstacle}], "robot": {**robot, "margin": margin}})
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.integers(0, 2**32 - 1), st.sampled_from(["convex", "point"]), st.booleans())
+def test_translations_are_exact(seed, kind, closer):
+    """The clearance of a translation is decided to within rounding: 10⁻⁵ either side of it is ok / not ok.
+
+    The oracle is shapely's distance from the obstacle to the hull of the two end poses
+    (the exact sweep of a convex footprint; a segment for a point).
+    """
+    rng = np.random.default_rng(seed)
+    footprint = star(rng, (0.0, 0.0), rng.uniform(0.5, 2.0), convex=True)
+    robot = {"kind": "point"} if kind == "point" else {"kind": "polygon", "footprint": footprint}
+    obstacle, env_for = oracle_env(rng, robot)
+    heading, length = rng.uniform(0, 2 * math.pi), rng.uniform(0, 12)
+    a = [float(v) for v in (*rng.uniform(0, 20, 2), rng.uniform(-180, 180))]
+    b = [a[0] + length * math.cos(heading), a[1] + length * math.sin(heading), a[2]]
+    body = shapely.Point(0, 0) if kind == "point" else shapely.Polygon(footprint)
+    sweep = shapely.convex_hull(shapely.union(place(body, a), place(body, b)))
+    clearance = shapely.distance(sweep, shapely.Polygon(obstacle))
+    assume(clearance > 0.01)
+    result = PathVerifier(env_for(clearance + (1e-5 if closer else -1e-5))).verify([a, b])
+    assert result.ok is not closer, (clearance, result.to_json())
+
+
+@settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.integers(0, 2**32 - 1), st.sampled_from(["convex", "star"]))
+def test_rotations_are_conservative_and_tight(seed, kind):
+    """A turn (with a translation) fails when the obstacle is within the margin, and passes when
+    its clearance exceeds the margin by the samples' slack, ``τ/2 + ρ·Δφ²/8 <= 0.06·margin``.
+
+    The oracle samples the motion densely: with ``N`` poses no footprint point moves more
+    than ``step`` between two, so the true clearance is the sampled one less at most ``step/2``.
+    """
+    rng = np.random.default_rng(seed)
+    footprint = star(rng, (rng.uniform(-0.3, 0.3), rng.uniform(-0.3, 0.3)), rng.uniform(0.8, 2.5), kind == "convex")
+    obstacle, env_for = oracle_env(rng, {"kind": "polygon", "footprint": footprint})
+    heading, length = rng.uniform(0, 2 * math.pi), rng.uniform(0, 1.5)
+    a = [float(v) for v in (*rng.uniform(4, 16, 2), rng.uniform(-180, 180))]
+    turn = float(rng.uniform(-120, 120))
+    b = [a[0] + length * math.cos(heading), a[1] + length * math.sin(heading), a[2] + turn]
+    n = 600
+    poses = [[a[0] + (b[0] - a[0]) * t, a[1] + (b[1] - a[1]) * t, a[2] + turn * t] for t in np.linspace(0, 1, n + 1)]
+    body, target = shapely.Polygon(footprint), shapely.Polygon(obstacle)
+    sampled = float(shapely.distance(np.array([place(body, q) for q in poses]), target).min())
+    radius = float(np.hypot(*np.asarray(footprint).T).max())
+    step = (radius * math.radians(abs(turn)) + length) / n
+    assume(sampled > 0.1 + step)
+    assert not PathVerifier(env_for(sampled + 1e-5)).verify([a, b]).ok
+    assert PathVerifier(env_for((sampled - step / 2 - 1e-6) / 1.06)).verify([a, b]).ok
