@@ -48,8 +48,8 @@ the pairs left in one vectorised ``dwithin``.  Building every cover in shapely a
 querying an STRtree with ``dwithin`` was the first idea, but making a polygon costs
 1-2 µs, a convex hull about 7 µs and a ``dwithin`` a few, per cover, which alone is
 several milliseconds for 500 moves; the screen leaves a few dozen pairs.  There is no
-buffering and no union.  A 500-move path costs 1-4 ms instead of the reference's
-10-450 (``benchmarks/verify_speed.py``).
+buffering and no union.  A 500-move WRN path costs 0.7-1.6 ms instead of the
+reference's 7-500 (``benchmarks/verify_speed.py``, a loaded 2-core machine).
 
 The report is the reference's: the first failing move in path order (a merged run of
 translations is reported from its first move to its last), ``"bounds"`` before any
