@@ -1,6 +1,7 @@
-"""What the Compare tab shows of a plan: the metrics table and the bar chart.
+"""What the Compare tab shows of a plan: the metrics table, the latency strip, the bar chart.
 
-Pure functions from the API's answers (result documents) to markdown and plotly figures; the session puts them on the page.
+Pure functions from the API's answers (the job, its result document, the client's wall
+clock) to markdown and plotly figures; the session puts them on the page.
 """
 
 from __future__ import annotations
@@ -17,6 +18,9 @@ METRIC_COLUMNS = (("reconfigurations", "reconf."), ("length", "length"), ("rotat
                   ("time_ms", "time ms"), ("expanded", "expanded"))
 #: Colour of the paths of a result that no longer matches the handles (a start or goal in collision).
 STALE_COLOUR = (170, 170, 170)
+#: Colours of the latency strip's phases (each planner's search has its path colour).
+PHASE_COLOURS = {"queue": (200, 200, 200), "C-space": (120, 120, 160), "wavefront": (90, 150, 200),
+                 "verify": (120, 170, 120), "worker other": (225, 225, 225), "transfer": (240, 200, 120)}
 
 
 def format_value(value) -> str:
@@ -52,6 +56,59 @@ def metrics_table(results: Sequence[dict], colours: dict[str, tuple], stale: boo
         rows.append(f"| {name} | {found} | {verified} | "
                     + " | ".join(format_value(metrics.get(key)) for key, _ in METRIC_COLUMNS) + " |")
     return "\n".join(rows)
+
+
+def latency_parts(job: dict, result: dict | None, wall_ms: float | None) -> list[tuple[str, float]]:
+    """Where one plan's time went, in order: queue, C-space, wavefront, each planner, verify, transfer.
+
+    ``queue`` and ``run`` come from the job's ``timings_ms``; C-space, the goal's per-query
+    preparation (``prepare``: its wavefront and link distances) and verification from the result's;
+    each planner's search from its entry's ``metrics.time_ms``; ``transfer`` is what the client's wall
+    clock adds to the job's own time (requests, the result's download, following the job). The
+    worker's time that none of these name is ``worker other``.
+    """
+    job_timings = job.get("timings_ms") or {}
+    timings = {**job_timings, **((result or {}).get("timings_ms") or {})}
+    entries = (result or {}).get("results") or []
+    parts = [("queue", float(job_timings.get("queued") or 0.0)),
+             ("C-space", float(timings.get("cspace") or 0.0)),
+             ("wavefront", float(timings.get("prepare", timings.get("wavefront")) or 0.0))]
+    searches = [(entry["planner"], float((entry.get("metrics") or {}).get("time_ms") or 0.0)) for entry in entries]
+    parts += searches
+    verify = timings.get("verify")
+    if verify is None:
+        verify = sum(float(entry.get("verify_ms") or 0.0) for entry in entries)
+    parts.append(("verify", float(verify)))
+    run = job_timings.get("run")
+    if run is not None:
+        named = sum(ms for label, ms in parts if label != "queue")
+        parts.append(("worker other", max(0.0, float(run) - named)))
+    if wall_ms is not None:
+        parts.append(("transfer", max(0.0, float(wall_ms) - float(job_timings.get("queued") or 0.0) - float(run or 0.0))))
+    return parts
+
+
+def latency_strip(strips: Sequence[tuple[dict, dict | None, float | None]], colours: dict[str, tuple]) -> str:
+    """One bar per job (``(job, result, wall ms)``): its phases side by side, widths in proportion to their time."""
+    if not strips:
+        return ""
+    lines = ["**Latency** (ms)"]
+    for job, result, wall_ms in strips:
+        parts = latency_parts(job, result, wall_ms)
+        total = sum(ms for _, ms in parts) or 1.0
+        cells = []
+        for label, ms in parts:
+            colour = PHASE_COLOURS.get(label) or colours.get(label, (150, 150, 150))
+            width = 100.0 * ms / total
+            cells.append(f'<span data-phase="{html.escape(label)}" data-ms="{ms:.3f}" title="{html.escape(label)} '
+                         f'{ms:.1f} ms" style="display:inline-block;height:0.7em;width:{width:.2f}%;'
+                         f'background:{rgb(colour)}"></span>')
+        legend = " · ".join(f"{label} {format_value(round(ms, 1))}" for label, ms in parts)
+        planners = ", ".join(entry["planner"] for entry in (result or {}).get("results") or [])
+        lines.append(f'<div class="planlab-latency" data-job="{html.escape(job.get("id", ""))}" '
+                     f'style="display:flex;width:100%;border:1px solid #ccc">{"".join(cells)}</div>\n\n'
+                     f"{planners or job.get('id', '')}: {legend} = **{format_value(round(total, 1))}**")
+    return "\n\n".join(lines)
 
 
 def metrics_chart(results: Sequence[dict], colours: dict[str, tuple]) -> go.Figure:

@@ -31,6 +31,13 @@ class Draft:
         return self.environment != self._saved
 
     @property
+    def saved_apart_from_poses(self) -> bool:
+        """True when only the start and the goal differ from the saved revision (if at all)."""
+        def without_poses(environment: dict) -> dict:
+            return {key: value for key, value in environment.items() if key not in ("start", "goal")}
+        return without_poses(self.environment) == without_poses(self._saved)
+
+    @property
     def can_undo(self) -> bool:
         return bool(self._undo)
 

@@ -112,6 +112,19 @@ def layer_runs(layer: dict) -> np.ndarray:
     return np.asarray(runs, dtype=np.int64).reshape(-1, 3)
 
 
+def layer_image(runs: np.ndarray, shape: Sequence[int], colour: Sequence[int], alpha: int = 150) -> np.ndarray:
+    """An RGBA image of a layer's blocked cells (row j of the image is grid row j, the smallest y first, as
+    viser's image planes map it onto the map); free cells are clear."""
+    ny, nx = int(shape[0]), int(shape[1])
+    blocked = np.zeros((ny, nx), dtype=bool)
+    for j, start, length in runs:
+        blocked[j, start:start + length] = True
+    rgba = np.zeros((ny, nx, 4), dtype=np.uint8)
+    rgba[blocked, :3] = np.asarray(colour[:3], dtype=np.uint8)
+    rgba[blocked, 3] = alpha
+    return rgba
+
+
 def run_quads(runs: np.ndarray, bounds: Sequence[float], resolution: float, z: float) -> tuple[np.ndarray, np.ndarray]:
     """Centres ``(N, 3)`` and per-axis scales ``(N, 3)`` of one unit quad per run of blocked cells."""
     x0, y0 = bounds[0], bounds[1]

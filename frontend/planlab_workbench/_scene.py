@@ -144,19 +144,24 @@ class SceneView:
     # -- C-space ----------------------------------------------------------------------
 
     def draw_layer(self, layer: dict | None, outline: np.ndarray | None = None, pose=None) -> None:
-        """Layer k's blocked cells as one batched quad per run, and the footprint rotated to the layer's θ."""
+        """Layer k's blocked cells as one image under the map, and the footprint rotated to the layer's θ.
+
+        One textured quad rather than a mesh per run: the browser tests every pointer move against the
+        scene's meshes, and thousands of quads of a fine grid made each move (and so each drag) take a second.
+        """
         if layer is None:
-            self.scene.add_batched_meshes_simple("/cspace/layer", *geo.unit_square(), np.zeros((0, 4)), np.zeros((0, 3)),
-                                                 visible=False)
+            self.scene.add_image("/cspace/layer", np.zeros((2, 2, 4), dtype=np.uint8), 1.0, 1.0, visible=False)
             self._segments("/cspace/probe", [], LAYER_COLOUR, 2.0)
             self.shown.update(layer=None, layer_runs=0, layer_of=None)
             return
         runs = geo.layer_runs(layer)
-        centres, scales = geo.run_quads(runs, layer["bounds"], layer["resolution"], geo.Z_LAYER)
-        vertices, faces = geo.unit_square()
-        self.scene.add_batched_meshes_simple(
-            "/cspace/layer", vertices, faces, np.tile([1.0, 0, 0, 0], (len(runs), 1)), centres, batched_scales=scales,
-            batched_colors=LAYER_COLOUR, lod="off", opacity=0.6, material="toon3", cast_shadow=False, receive_shadow=False)
+        ny, nx = layer["shape"]
+        resolution = layer["resolution"]
+        width, height = nx * resolution, ny * resolution
+        x0, y0 = layer["bounds"][0], layer["bounds"][1]
+        self._handles["/cspace/layer"] = self.scene.add_image(
+            "/cspace/layer", geo.layer_image(runs, (ny, nx), LAYER_COLOUR), width, height, format="png",
+            position=(x0 + width / 2, y0 + height / 2, geo.Z_LAYER), cast_shadow=False, receive_shadow=False)
         if outline is not None and pose is not None:
             placed = geo.place(outline, pose[0], pose[1], layer["theta_deg"])
             self._segments("/cspace/probe", [geo.ring_segments(placed, geo.Z_OUTLINE + 0.004)], (180, 30, 30), 2.5)
@@ -228,8 +233,10 @@ class SceneView:
     # -- paths ----------------------------------------------------------------------
 
     def draw_paths(self, results: Sequence[dict], colours: dict[str, tuple], visible: dict[str, bool],
-                   robot: dict, show_3d: bool) -> None:
-        """Each planner's path in 2-D (with the footprint at every reconfiguration) and in the (x, y, θ) stack."""
+                   robot: dict, show_3d: bool, stale: bool = False) -> None:
+        """Each planner's path in 2-D (with the footprint at every reconfiguration) and in the (x, y, θ) stack.
+
+        ``stale`` marks paths kept from an earlier pose (drawn in the colours given, grey)."""
         outline = geo.expanded_footprint(robot)
         shown = {}
         for result in results:
@@ -245,7 +252,8 @@ class SceneView:
             self._segments(f"{name}/footprints", outlines, colour, 1.5, visible=on)
             curve = geo.path_segments_3d(path, self.stack_height / 360.0) if path else np.zeros((0, 2, 3))
             self._segments(f"{name}/curve3d", [curve], colour, 3.0, visible=on and show_3d)
-            shown[planner] = {"visible": on, "points": len(path), "footprints": len(outlines)}
+            shown[planner] = {"visible": on, "points": len(path), "footprints": len(outlines), "stale": stale,
+                              "colour": tuple(int(c) for c in colour), "end": list(path[-1]) if path else None}
         self.shown["paths"] = shown
 
     def clear_paths(self, planners: Sequence[str]) -> None:

@@ -28,12 +28,15 @@ import viser
 from plotly.subplots import make_subplots
 from viser import _messages
 
-from planlab.client import ApiError
+from planlab.client import TERMINAL_STATUSES, ApiError
 
 from . import _geometry as geo
 from ._api import ApiLink, is_unreachable
-from ._compare import DEFAULT_PLANNERS, format_value as _format, metrics_chart, metrics_table
+from ._compare import (DEFAULT_PLANNERS, STALE_COLOUR, format_value as _format, latency_strip, metrics_chart,
+                       metrics_table)
 from ._draft import Draft, footprint_size, new_environment
+from ._handles import PoseHandles
+from ._replan import Answer, Replanner, lanes
 from ._scene import PLANNER_COLOURS, SceneView
 
 log = logging.getLogger(__name__)
@@ -48,6 +51,8 @@ REPLAY_STEPS = 30
 REPLAY_SECONDS = 3.0
 #: At most this many θ-layers in the 3-D voxel stack.
 STACK_LAYERS = 18
+#: How long one live re-planning request lets the API hold the answer (``POST /plan``'s ``wait_ms``, its maximum).
+LIVE_WAIT_MS = 10_000
 
 
 def _guarded(method):
@@ -88,6 +93,11 @@ class Session:
         self.selected: int | None = None
         self.planners: list[dict] = []
         self.result: dict | None = None
+        #: The answers shown: each planner's result entry, and per lane (job, result, client wall ms) for the latency strip.
+        self.entries: dict[str, dict] = {}
+        self.answers: dict[tuple[str, ...], tuple[dict, dict | None, float]] = {}
+        #: True while the paths on screen belong to an older pose than the handles' (the API refused the new one).
+        self.paths_stale = False
         self.result_revision: int | None = None
         self.job_id: str | None = None
         #: What the tab showed of each job it followed: ``{job id: [{"status", "progress", "message"}, ...]}``.
@@ -111,6 +121,8 @@ class Session:
         self._playing_path = False
         self._replay_stop = threading.Event()
 
+        self.handles = PoseHandles(client.scene, self._on_handle)
+        self.replanner = Replanner(self._plan_call, self._show_answer, name=f"planlab-tab{client.client_id}-replan")
         self._build_gui()
         client.scene.on_click()(self._on_scene_click)
         link.subscribe(self._on_api_state)
@@ -124,6 +136,7 @@ class Session:
         self._ops.shutdown(wait=False, cancel_futures=True)
         self._jobs.shutdown(wait=False, cancel_futures=True)
         self._layers.shutdown(wait=False, cancel_futures=True)
+        self.replanner.close()
 
     # ------------------------------------------------------------------ feedback
 
@@ -241,6 +254,8 @@ class Session:
         self.gui_params_folder = gui.add_folder("Parameters", expand_by_default=False)
         self.gui_record = gui.add_checkbox("Record search for replay", True,
                                            hint="Planners that can report their expansion order keep it for the replay")
+        self.gui_live = gui.add_checkbox("Re-plan while dragging", True,
+                                         hint="Drag the start or goal handle on the map: the checked planners re-plan as it moves")
         plan = gui.add_button("Plan", color="blue", icon=viser.Icon.ROUTE)
         plan.on_click(lambda _: self._submit_plan())
         self.gui_cancel = gui.add_button("Cancel job", disabled=True)
@@ -248,6 +263,7 @@ class Session:
         self.gui_plan_progress = gui.add_progress_bar(0.0, visible=False)
         self.gui_job_status = gui.add_markdown("")
         self.gui_metrics = gui.add_markdown("")
+        self.gui_latency = gui.add_markdown("")
         self.gui_visibility_folder = gui.add_folder("Show paths")
         self.gui_chart = gui.add_plotly(go.Figure(), aspect=1.6, visible=False)
         with gui.add_folder("Animate", expand_by_default=False):
@@ -395,11 +411,11 @@ class Session:
             return gui.add_text(label, str(default or ""), hint=hint)
         return None  # lists and objects keep their defaults
 
-    def _planner_params(self, planner_ids: list[str]) -> dict:
+    def _planner_params(self, planner_ids: list[str], record: bool = True) -> dict:
         params: dict[str, dict] = {}
         for planner_id in planner_ids:
             values = {name: handle.value for name, handle in self._param_inputs.get(planner_id, {}).items()}
-            if self.gui_record.value and "record_expansion" in values and not values["record_expansion"]:
+            if record and self.gui_record.value and "record_expansion" in values and not values["record_expansion"]:
                 values["record_expansion"] = REPLAY_RECORD
             if values:
                 params[planner_id] = values
@@ -455,6 +471,9 @@ class Session:
             self.draft = Draft(environment, env_id=stored["id"], revision=stored["revision"])
             self.pending, self.selected = [], None
             self.layer, self.stack, self.result = None, None, None
+            self.entries, self.answers, self.paths_stale = {}, {}, False
+            for key in ("start", "goal"):
+                self.handles.say(key, None)
             self._stop_animations()
             self._syncing = True
             try:
@@ -486,6 +505,7 @@ class Session:
             if self.draft is None:
                 return
             self.view.draw_environment(self.draft.environment, self.selected)
+            self.handles.show(self.draft.environment)
             self.view.draw_draft(self.pending)
             self._redraw_selection()
             self._update_draw_status()
@@ -907,22 +927,33 @@ class Session:
                 body["environment"] = copy.deepcopy(self.draft.environment)
             revision = self.draft.revision if not self.draft.dirty else None
             self.gui_job_status.content = "Submitting…"
+            seq = self.replanner.next_seq()
+            started = time.perf_counter()
             job = self.api.submit(**body)
             self.job_id = job["id"]
             self.gui_cancel.disabled = False
             self.gui_plan_progress.visible = True
             self.gui_plan_progress.value = 0.0
-        self._jobs.submit(self._follow_job, job["id"], planners, revision)
+        self._jobs.submit(self._follow_job, job["id"], planners, revision, seq, started)
 
     @_guarded
-    def _follow_job(self, job_id: str, planners: list[str], revision: int | None) -> None:
+    def _follow_job(self, job_id: str, planners: list[str], revision: int | None, seq: int, started: float) -> None:
         try:
             job = self._watch_job(job_id, self.gui_plan_progress, self.gui_job_status)
             if self._job_succeeded(job, self.gui_job_status, "Plan"):
                 result = self.api.result(job_id)
-                with self.lock:
-                    self.result, self.result_revision = result, revision
-                    self._show_results()
+                wall_ms = 1000 * (time.perf_counter() - started)
+
+                def draw(fresh: tuple[str, ...]) -> None:
+                    with self.lock:
+                        self.entries = {e["planner"]: e for e in result["results"] if e["planner"] in fresh}
+                        self.answers = {tuple(planners): (job, result, wall_ms)}
+                        self.result, self.result_revision, self.paths_stale = result, revision, False
+                        self._show_results()
+
+                if not self.replanner.offer(seq, planners, draw):
+                    self.gui_job_status.content = f"Job `{job_id}` succeeded; newer paths are shown."
+                    return
                 self.gui_job_status.content = f"Job `{job_id}` succeeded."
         finally:
             with self.lock:
@@ -991,41 +1022,144 @@ class Session:
             box.remove()
         self._visibility_boxes.clear()
         self.gui_metrics.content = ""
+        self.gui_latency.content = ""
         self.gui_chart.visible = False
         self.gui_job_status.content = ""
         self._replay_stop.set()
         self.view.draw_expansion(np.zeros((0, 2), dtype=np.int64), None, 1.0, (0, 0, 0, 0))
 
-    def _show_results(self) -> None:
-        """Metrics table, bar chart, show/hide boxes, paths, animation and replay choices."""
+    def _show_results(self, live: bool = False) -> None:
+        """Metrics table, show/hide boxes and paths; after a *Plan* (not ``live``) also the chart and the
+        animation and replay choices. A live answer keeps the tab's show/hide choices."""
         results = self.result["results"]
-        self._clear_results()
-        rows = [metrics_table(results, self._colours())]
-        timings = self.result.get("timings_ms") or {}
+        planners = list(dict.fromkeys(entry["planner"] for entry in results))
+        if live:
+            gone = [planner for planner in self.view.shown["paths"] if planner not in planners]
+            if gone:
+                self.view.clear_paths(gone)
+        else:
+            self._clear_results()
         cache = self.result.get("cache")
-        footer = f"\n\nC-space {_format(timings.get('cspace'))} ms, wavefront {_format(timings.get('wavefront'))} ms"
-        footer += f", cache {cache}" if cache else ""
+        footer = f"\n\nC-space cache {cache}" if cache else ""
         if self.result_revision is None:
             footer += " · planned on the unsaved drawing"
-        self.gui_metrics.content = "\n".join(rows) + footer
-        planners = [entry["planner"] for entry in results]
+        colours = self._colours()
+        self.gui_metrics.content = metrics_table(results, colours, stale=self.paths_stale) + footer
+        self.gui_latency.content = latency_strip(list(self.answers.values()), colours)
         with self.gui_visibility_folder:
-            for planner in dict.fromkeys(planners):
-                box = self.client.gui.add_checkbox(f"show {planner}", True)
-                box.on_update(lambda _: self._redraw_paths())
-                self._visibility_boxes[planner] = box
-        self.gui_chart.figure = metrics_chart(results, self._colours())
-        self.gui_chart.visible = True
-        with_path = [entry["planner"] for entry in results if entry.get("path")] or ["–"]
-        self.gui_anim_planner.options = with_path
-        self.gui_anim_planner.value = with_path[0]
-        replayable = [entry["planner"] for entry in results if entry.get("expansion")] or ["–"]
-        self.gui_replay_planner.options = replayable
-        self.gui_replay_planner.value = replayable[0]
-        self.gui_replay_info.content = ("" if replayable != ["–"] else
-                                        "No planner in this result reported its expansion order.")
+            for planner in planners:
+                if planner not in self._visibility_boxes:
+                    box = self.client.gui.add_checkbox(f"show {planner}", True)
+                    box.on_update(lambda _: self._redraw_paths())
+                    self._visibility_boxes[planner] = box
+        if not live or not self.handles.dragging:
+            self.gui_chart.figure = metrics_chart(results, self._colours())
+            self.gui_chart.visible = True
+        if not live:
+            with_path = [entry["planner"] for entry in results if entry.get("path")] or ["–"]
+            self.gui_anim_planner.options = with_path
+            self.gui_anim_planner.value = with_path[0]
+            replayable = [entry["planner"] for entry in results if entry.get("expansion")] or ["–"]
+            self.gui_replay_planner.options = replayable
+            self.gui_replay_planner.value = replayable[0]
+            self.gui_replay_info.content = ("" if replayable != ["–"] else
+                                            "No planner in this result reported its expansion order.")
         self._redraw_paths()
         self._draw_animation()
+
+    # ------------------------------------------------------------------ live re-planning (start and goal handles)
+
+    def _on_handle(self, key: str, pose: list[float], phase: str) -> None:
+        """A start or goal handle moved: show the pose, re-plan for it; on release it becomes the draft's."""
+        with self.lock:
+            if self.draft is None or self.closed:
+                return
+            environment = {**self.draft.environment, key: pose}
+            self.view.draw_poses(environment)
+            if phase == "end":
+                self.draft.set_pose(key, *pose)
+                self._syncing = True
+                try:
+                    (self.gui_start_theta if key == "start" else self.gui_goal_theta).value = int(round(pose[2])) % 360
+                finally:
+                    self._syncing = False
+                self._redraw_environment()
+        if phase != "start":
+            self._replan(environment)
+
+    def _replan(self, environment: dict) -> int | None:
+        """Ask the checked planners for paths between ``environment``'s start and goal (lanes, latest wins)."""
+        with self.lock:
+            planners = self._checked_planners()
+            start, goal = environment.get("start"), environment.get("goal")
+            if self.draft is None or not self.gui_live.value or not planners or not start or not goal:
+                return None
+            body = {"grid": self._grid(), "queries": [{"start": list(start), "goal": list(goal)}],
+                    "params": self._planner_params(planners, record=False)}
+            if self.draft.env_id is not None and self.draft.saved_apart_from_poses:
+                body["environment_id"] = self.draft.env_id
+            else:
+                body["environment"] = copy.deepcopy(environment)
+            last = self.replanner.last
+            if last is not None and last.body == body and last.planners == tuple(planners):
+                return None  # that pose is planned already (the release after the last move)
+            families = {planner["id"]: planner.get("family") or planner["id"] for planner in self.planners}
+            return self.replanner.request(lanes(planners, families), body)
+
+    def _plan_call(self, planners, body: dict) -> tuple[dict, dict | None]:
+        """One ``POST /plan``; a job still running after ``wait_ms`` (202) is followed to its end."""
+        params = {planner: values for planner, values in body["params"].items() if planner in planners}
+        answer = self.api.plan(planners=list(planners), wait_ms=LIVE_WAIT_MS, **{**body, "params": params})
+        job, result = answer["job"], answer["result"]
+        if result is None and job["status"] not in TERMINAL_STATUSES:
+            job = self.api.wait(job["id"], poll=0.05)
+        if result is None and job["status"] == "succeeded":
+            result = self.api.result(job["id"])
+        return job, result
+
+    def _show_answer(self, answer: Answer, fresh: tuple[str, ...]) -> None:
+        """A fresh live answer: its planners' entries replace theirs; a refusal greys the paths and says why."""
+        with self.lock:
+            if self.closed or self.draft is None:
+                return
+            if answer.error is not None:
+                self._show_refusal(answer.error)
+                return
+            job, result = answer.job, answer.result
+            if result is None:
+                reason = (job.get("error") or {}).get("message") or job.get("message") or "no reason given"
+                self.gui_job_status.content = f"Re-planning job `{job['id']}` **{job['status']}**: {reason}"
+                return
+            wanted = set(self.replanner.last.planners) if self.replanner.last else set(fresh)
+            self.entries.update({e["planner"]: e for e in result["results"] if e["planner"] in fresh})
+            self.entries = {planner: entry for planner, entry in self.entries.items() if planner in wanted}
+            self.answers[answer.request.planners] = (job, result, answer.wall_ms)
+            self.answers = {lane: shown for lane, shown in self.answers.items() if set(lane) <= wanted}
+            order = {planner["id"]: index for index, planner in enumerate(self.planners)}
+            results = sorted(self.entries.values(), key=lambda e: (order.get(e["planner"], len(order)), e.get("query", 0)))
+            self.result = {**result, "results": results}
+            self.result_revision = self.draft.revision if not self.draft.dirty else None
+            if self.paths_stale:
+                self.paths_stale = False
+                for key in ("start", "goal"):
+                    self.handles.say(key, None)
+            self.gui_job_status.content = f"Re-planned for the handles' poses (request {answer.request.seq})."
+            self._show_results(live=True)
+
+    def _show_refusal(self, error: ApiError) -> None:
+        field = error.field or ""
+        key = "start" if "start" in field else "goal" if "goal" in field else None
+        if error.status != 422 or key is None:  # not about the handles' poses: say so, keep the paths as they are
+            if is_unreachable(error):
+                self.link.report_failure(error)
+            self.gui_job_status.content = f"Re-planning failed: {error.status} {error.code}: {error.message}"
+            return
+        self.paths_stale = True
+        self.handles.say(key, error.message)
+        self.handles.say("goal" if key == "start" else "start", None)
+        self.gui_job_status.content = f"**{key} refused**: {error.message} · the grey paths are the last valid ones."
+        if self.result:
+            self._show_results(live=True)
 
     def _colours(self) -> dict[str, tuple]:
         order = [p["id"] for p in self.planners]
@@ -1040,7 +1174,11 @@ class Session:
                 return
             visible = {planner: box.value for planner, box in self._visibility_boxes.items()}
             robot = self.draft.environment.get("robot", {"kind": "point"})
-            self.view.draw_paths(self.result["results"], self._colours(), visible, robot, bool(self.gui_stack.value))
+            colours = self._colours()
+            if self.paths_stale:
+                colours = dict.fromkeys(colours, STALE_COLOUR)
+            self.view.draw_paths(self.result["results"], colours, visible, robot, bool(self.gui_stack.value),
+                                 stale=self.paths_stale)
 
     def _result_of(self, planner: str) -> dict | None:
         for entry in (self.result or {}).get("results", []):

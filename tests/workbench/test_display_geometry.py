@@ -96,3 +96,10 @@ def test_thumbnail_draws_obstacles_dark():
     h, w = image.shape[:2]
     assert image[h // 2, w // 2].max() < 100  # centre lies in the obstacle
     assert image[h // 2, 8].min() > 200       # free space is light
+
+
+def test_a_layer_image_colours_exactly_the_blocked_cells_row_by_row():
+    layer = {"rows": [[[1, 2]], [], [[0, 1]]]}
+    image = geo.layer_image(geo.layer_runs(layer), (3, 4), (200, 10, 10))
+    assert image.shape == (3, 4, 4)
+    assert (image[..., 3] > 0).tolist() == [[False, True, True, False], [False] * 4, [True, False, False, False]]
