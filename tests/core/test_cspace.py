@@ -199,3 +199,14 @@ def test_progress_builds_in_chunks_with_the_same_result():
     chunked = build(env, grid, progress=lambda fraction, message: reports.append(fraction))
     assert np.array_equal(chunked.bits, build(env, grid).bits)
     assert reports == sorted(reports) and reports[-1] == 1.0 and len(reports) == 9  # chunks of 4 layers
+
+
+def test_a_footprint_touching_a_wall_to_within_rounding_is_blocked():
+    # Regression (found by the reference comparison): at 90° the 2 x 1.8 box with margin
+    # 0.35 centred at x = 1.25 reaches x = 1.25 - 0.9 - 0.35, zero up to the last bit; the
+    # reference called it colliding while the fast build let it through.
+    env = parse_environment({"bounds": [0, 0, 10, 10], "obstacles": [{"polygon": obstacle(1.0, 1.0, 1.0, 3, 0.0)}],
+                             "robot": {"kind": "polygon", "margin": 0.35,
+                                       "footprint": [[-1, -0.9], [1, -0.9], [1, 0.9], [-1, 0.9]]}})
+    grid = make_grid(env, 0.5, 8)
+    assert not np.any(build_reference(env, grid) & ~build(env, grid).occupancy)

@@ -254,13 +254,19 @@ def _allowed_range(fp_pts, fp_off, c, s, disc, bounds):
     return lo_x, hi_x, lo_y, hi_y
 
 
+#: Relative slack of the bounds test: a footprint that touches a wall to within rounding
+#: (e.g. 1.25 - 0.9 - 0.35 at a wall at 0) is blocked, never let through by the last bit.
+BOUNDS_SLACK = 1e-9
+
+
 @njit(cache=True)
 def _mark_outside(lo_x, hi_x, lo_y, hi_y, x0, y0, res, nx, ny, out, bit):
+    tol = BOUNDS_SLACK * (abs(x0) + abs(y0) + (nx + ny) * res)
     for j in range(ny):
         y = y0 + (j + 0.5) * res
         for i in range(nx):
             x = x0 + (i + 0.5) * res
-            if x < lo_x or x > hi_x or y < lo_y or y > hi_y:
+            if x < lo_x + tol or x > hi_x - tol or y < lo_y + tol or y > hi_y - tol:
                 out[j, i] |= bit
 
 
