@@ -1,0 +1,78 @@
+"""``benchmarks/speed.py --quick`` runs end to end, with and without its API server, and reports every section.
+
+Only the shape of the report is checked (every section there, every figure a finite
+number): the figures themselves are wall-clock times, which tests never assert on.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+PYTHON = ROOT / ".venv" / "bin" / "python"
+SPEED = ROOT / "benchmarks" / "speed.py"
+#: A bound on a hung run, far above a quick run's time on a loaded machine; not a timing check.
+RUN_TIMEOUT_S = 300
+CORE_SECTIONS = ("cspace", "goal_fields", "planners", "verification", "warm_query")
+
+
+def speed_report(*flags: str) -> dict:
+    proc = subprocess.run([str(PYTHON), str(SPEED), "--quick", "--json", *flags], cwd=ROOT, capture_output=True,
+                          text=True, timeout=RUN_TIMEOUT_S)
+    assert proc.returncode == 0, f"speed.py {' '.join(flags)} exited {proc.returncode}:\n{proc.stderr[-3000:]}"
+    return json.loads(proc.stdout)
+
+
+def numbers(value, where: str = ""):
+    """Every number in ``value`` (nested dicts and lists) with its location."""
+    if isinstance(value, bool):
+        return
+    if isinstance(value, (int, float)):
+        yield where, value
+    elif isinstance(value, dict):
+        for key, item in value.items():
+            yield from numbers(item, f"{where}.{key}")
+    elif isinstance(value, list):
+        for index, item in enumerate(value):
+            yield from numbers(item, f"{where}[{index}]")
+
+
+def check_report(report: dict, with_api: bool) -> None:
+    for section in CORE_SECTIONS:
+        assert report[section], f"section {section!r} is empty"
+        assert list(report[section]) == ["c-two-gaps"], f"--quick measures one map, {section!r} has {list(report[section])}"
+    names = ("in_process", "api") if with_api else ("in_process",)
+    assert [row["case"] for row in report["throughput"]] == ["1 goal", "10 goals", "distinct"]
+    for row in report["throughput"]:
+        for where in names:
+            assert row[where]["queries_per_s"] > 0 and row[where]["search_ms_per_query"], (row["case"], where)
+        assert with_api == ("api" in row), row
+    assert set(report["planners"]["c-two-gaps"]["search_ms"]) == {"wrn", "wpn", "astar_c", "astar_rr", "tcmr", "tclv", "rg"}
+    assert report["verification"]["c-two-gaps"]["verified"] == report["verification"]["c-two-gaps"]["paths"] > 0
+    assert report["warm_query"]["c-two-gaps"]["found"] == 7
+    assert {"plan_ms", "plan_rss_mb", "help_ms"} <= set(report["cli"])
+    if with_api:
+        api = report["api"]["c-two-gaps"]
+        assert {"post_plan_ms", "jobs_poll_ms", "jobs_events_ms"} <= set(api)
+        assert {"queued", "run", "cspace", "prepare", "plan", "verify", "http_overhead"} <= set(api["post_plan_split_ms"])
+    else:
+        assert report["api"] is None
+    found = list(numbers(report))
+    assert found, "no figures at all"
+    bad = [(where, value) for where, value in found if not math.isfinite(value)]
+    assert not bad, f"figures that are not finite numbers: {bad}"
+
+
+@pytest.mark.slow
+def test_speed_quick_without_the_api():
+    check_report(speed_report("--no-api"), with_api=False)
+
+
+@pytest.mark.slow
+def test_speed_quick_with_the_api():
+    check_report(speed_report(), with_api=True)
