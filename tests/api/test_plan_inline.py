@@ -65,3 +65,21 @@ def test_an_inline_environment_plans_inline_too(client):
     out = client.plan(planners=["astar_rr"], environment=SMALL_ENV, grid={"resolution": 1.0, "theta_steps": 8},
                       wait_ms=10_000)
     assert out["job"]["status"] == "succeeded" and out["result"]["results"][0]["found"]
+
+
+def test_a_queued_plan_whose_client_left_is_cancelled(make_server):
+    # A workbench drag moves on and drops its request: the job must not wait for a worker.
+    import time
+
+    server = make_server(PLANLAB_WORKERS="1").start()
+    with server.client() as api:
+        busy = api.submit(**slow_job(queries=40))
+        env = api.upload_environment(SMALL_ENV)
+        with pytest.raises(httpx.ReadTimeout):
+            httpx.post(f"{server.url}/plan", timeout=1.0, json={
+                "planners": ["rg"], "environment_id": env["id"], "grid": SMALL_GRID, "wait_ms": 10_000})
+        deadline = time.monotonic() + 30
+        while not api.jobs(status="cancelled", environment_id=env["id"]) and time.monotonic() < deadline:
+            time.sleep(0.1)
+        assert len(api.jobs(status="cancelled", environment_id=env["id"])) == 1
+        api.cancel(busy["id"])

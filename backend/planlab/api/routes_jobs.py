@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import asyncio
 import json
+import time
 
 from fastapi import APIRouter, Depends, Query, Request, Response
 from fastapi.concurrency import run_in_threadpool
@@ -16,6 +17,8 @@ from .schemas import BenchmarkRequest, Job, JobPage, JobStatus, PlanNowRequest, 
 
 router = APIRouter(tags=["jobs"], responses=COMMON)
 EVENT_POLL_S = 0.2
+#: How often POST /plan looks whether its client is still there while it waits.
+PLAN_POLL_S = 0.05
 HEARTBEAT_S = 10.0
 
 
@@ -37,9 +40,20 @@ async def submit_job(body: PlanRequest, response: Response, service: Service = D
     202: {"model": Job, "description": "the job did not end within `wait_ms`: follow it as any job"}},
     description="Plan and answer inline: the same job as `POST /jobs`, answered 200 with its result when it ends "
                 "within `wait_ms` (a warm C-space and a few queries take tens of ms), else 202 with the job.")
-async def plan_now(body: PlanNowRequest, service: Service = Depends(service_of)):
+async def plan_now(body: PlanNowRequest, request: Request, service: Service = Depends(service_of)):
     job = await submitting(service.submit_plan, **_plan_options(body), sync=True)
-    job, document = await run_in_threadpool(service.await_result, job["id"], body.wait_ms / 1000.0)
+    deadline = time.monotonic() + body.wait_ms / 1000.0
+    while True:
+        remaining = deadline - time.monotonic()
+        state = await run_in_threadpool(service.wait, job["id"], max(0.0, min(PLAN_POLL_S, remaining)))
+        if state["status"] in TERMINAL or remaining <= PLAN_POLL_S:
+            break
+        if state["status"] == "queued" and await request.is_disconnected():
+            # Nobody will read it (e.g. a workbench drag moved on): free its place in the queue.
+            # A running job is left to finish: stopping it would cost its worker a restart.
+            await run_in_threadpool(service.cancel, job["id"])
+            return Response(status_code=204)
+    job, document = await run_in_threadpool(service.await_result, job["id"], 0.0)
     if job["status"] in TERMINAL:
         return JSONResponse({"job": job, "result": document})
     return JSONResponse(job, status_code=202, headers={"Location": f"/jobs/{job['id']}"})
