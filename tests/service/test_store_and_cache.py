@@ -111,3 +111,50 @@ def test_damaged_cache_file_is_a_miss(tmp_path):
     space, _ = CSpaceCache(tmp_path).get_or_build(env, grid)
     CSpaceCache(tmp_path).path(space.key).write_bytes(b"garbage")
     assert CSpaceCache(tmp_path).get_or_build(env, grid)[1] == "miss"
+    assert CSpaceCache(tmp_path).get_or_build(env, grid)[1] == "hit"  # the build replaced the damaged file
+
+
+def _three_spaces():
+    """Three small C-spaces (different grids), built without a cache directory."""
+    env = parse_environment(ENV)
+    builder = CSpaceCache(None)
+    return [builder.get_or_build(env, make_grid(env, resolution, theta_steps))[0]
+            for resolution, theta_steps in ((0.5, 12), (0.5, 8), (1.0, 12))]
+
+
+def test_cache_evicts_the_least_recently_used_beyond_its_budget(tmp_path):
+    first, second, third = _three_spaces()
+    sizes = {space.key: len(pack(space)) for space in (first, second, third)}
+    budget = sum(sizes.values()) - 1  # all three do not fit; any two do
+    cache = CSpaceCache(tmp_path, max_bytes=budget)
+    assert cache.stats() == {"items": 0, "bytes": 0, "max_bytes": budget, "evictions": 0}
+    cache.put(first)
+    cache.put(second)
+    os.utime(cache.path(first.key), (1_000, 1_000))  # both long unused, the first longer
+    os.utime(cache.path(second.key), (2_000, 2_000))
+    fresh = CSpaceCache(tmp_path)  # another process (a worker): the budget recorded in the directory applies
+    assert fresh.get(first.key, first.grid) is not None  # a hit: the first is now the most recently used
+    fresh.put(third)
+    assert cache.path(first.key).exists() and cache.path(third.key).exists()
+    assert not cache.path(second.key).exists()
+    assert cache.stats() == {"items": 2, "bytes": sizes[first.key] + sizes[third.key], "max_bytes": budget,
+                             "evictions": 1}
+    assert fresh.get(second.key, second.grid) is None  # gone: a miss, built again when asked
+
+
+def test_cache_never_evicts_the_file_just_written(tmp_path):
+    first, second, _ = _three_spaces()
+    cache = CSpaceCache(tmp_path, max_bytes=1)  # every file is over the budget
+    cache.put(first)
+    assert cache.path(first.key).exists()
+    cache.put(second)
+    assert cache.path(second.key).exists() and not cache.path(first.key).exists()
+    assert cache.stats() == {"items": 1, "bytes": len(pack(second)), "max_bytes": 1, "evictions": 1}
+
+
+def test_cache_without_a_budget_keeps_everything(tmp_path):
+    spaces = _three_spaces()
+    cache = CSpaceCache(tmp_path)
+    for space in spaces:
+        cache.put(space)
+    assert cache.stats() | {"bytes": 0} == {"items": 3, "bytes": 0, "max_bytes": None, "evictions": 0}

@@ -73,6 +73,22 @@ class _BodyTooLarge(Exception):
     pass
 
 
+def authorized(authorization: str | None, token: str | None) -> bool:
+    """Whether an ``Authorization`` header value carries ``token`` (always, when no token is configured).
+
+    The one check of the token: the guard of writes and the reads that would compute use it.
+    """
+    if not token:
+        return True
+    return hmac.compare_digest((authorization or "").encode(), f"Bearer {token}".encode())
+
+
+def token_required(reason: str) -> JSONResponse:
+    """401 ``unauthorized``: ``reason`` says why this request needs the token."""
+    return error_response(401, "unauthorized", f"{reason}: it needs Authorization: Bearer <token>", "Authorization",
+                          {"WWW-Authenticate": "Bearer"})
+
+
 class GuardMiddleware:
     """Refuse bodies over ``max_body_bytes`` (413) and unauthenticated writes (401)."""
 
@@ -85,12 +101,8 @@ class GuardMiddleware:
         if scope["type"] != "http":
             return await self.app(scope, receive, send)
         headers = {k.decode("latin-1").lower(): v.decode("latin-1") for k, v in scope.get("headers", [])}
-        if self.token and scope["method"] in WRITE_METHODS:
-            given = headers.get("authorization", "")
-            if not hmac.compare_digest(given.encode(), f"Bearer {self.token}".encode()):
-                response = error_response(401, "unauthorized", "this request writes: it needs Authorization: Bearer <token>",
-                                          "Authorization", {"WWW-Authenticate": "Bearer"})
-                return await response(scope, receive, send)
+        if scope["method"] in WRITE_METHODS and not authorized(headers.get("authorization"), self.token):
+            return await token_required("this request writes")(scope, receive, send)
         length = headers.get("content-length")
         if length is not None and length.isdigit() and int(length) > self.max_body_bytes:
             return await self._too_large(scope, receive, send)

@@ -1,4 +1,9 @@
-"""C-space builds (as jobs), layers (run-length JSON or PNG), summary, and wavefront layers of stored environments."""
+"""C-space builds (as jobs), layers (run-length JSON or PNG), summary, and wavefront layers of stored environments.
+
+The reads are public when what they show is cached; one that would compute (a C-space
+or a wavefront not cached) starts work in the pool, so with ``PLANLAB_API_TOKEN`` set
+it needs the token as a write does (401 otherwise, before any job or file exists).
+"""
 
 from __future__ import annotations
 
@@ -7,11 +12,12 @@ import math
 from typing import Literal
 
 import numpy as np
-from fastapi import APIRouter, Depends, Path, Query, Response
+from fastapi import APIRouter, Depends, Path, Query, Request, Response
 
 from ..service import Service
 from ..service.errors import ServiceError
 from .deps import COMMON, SUBMIT_ERRORS, accepted, errors, service_of, submitting
+from .errors import authorized, token_required
 from .schemas import CSpaceBuildRequest, CSpaceLayer, CSpaceSummary, GridRequest, Job, WavefrontLayer
 
 router = APIRouter(prefix="/environments/{env_id}", tags=["cspace"], responses=COMMON | errors(404, 413, 429, 503))
@@ -20,6 +26,15 @@ Resolution = Query(None, gt=0, allow_inf_nan=False, description="world units per
 ThetaSteps = Query(None, ge=1, le=3600, description="θ-layers over 360° (default: the file's or 72)")
 Mode = Query("exact", description="exact (safe moves) or paper (voxel centres only)")
 Layer = Path(..., ge=0, le=3599)
+#: What the reads answer without the token when they would start a computation.
+COMPUTING_READ = "this read is not cached: answering it starts a computation in the worker pool"
+#: The reads may also answer these (401: see COMPUTING_READ).
+READ_ERRORS = errors(401)
+
+
+async def may_compute(request: Request, service: Service = Depends(service_of)) -> bool:
+    """Whether this request may start work in the pool: no token configured, or the right one given."""
+    return authorized(request.headers.get("authorization"), service.settings.api_token)
 
 
 def blocked_runs(occupancy: np.ndarray) -> list[list[list[int]]]:
@@ -64,18 +79,24 @@ async def build_cspace(env_id: str, response: Response, body: CSpaceBuildRequest
     return accepted(job, response)
 
 
-@router.get("/cspace/summary", response_model=CSpaceSummary)
+@router.get("/cspace/summary", response_model=CSpaceSummary, responses=READ_ERRORS)
 def cspace_summary(env_id: str, resolution: float | None = Resolution, theta_steps: int | None = ThetaSteps,
-                   mode: Literal["exact", "paper"] = Mode, service: Service = Depends(service_of)):
-    return service.cspace(env_id, resolution, theta_steps, mode)[1]
+                   mode: Literal["exact", "paper"] = Mode, service: Service = Depends(service_of),
+                   compute: bool = Depends(may_compute)):
+    found = service.cspace(env_id, resolution, theta_steps, mode, compute=compute)
+    return token_required(COMPUTING_READ) if found is None else found[1]
 
 
-@router.get("/cspace/layers/{k}", response_model=CSpaceLayer, responses={
+@router.get("/cspace/layers/{k}", response_model=CSpaceLayer, responses=READ_ERRORS | {
     200: {"content": {"application/json": {}, "image/png": {"schema": {"type": "string", "format": "binary"}}}}})
 def cspace_layer(env_id: str, k: int = Layer, resolution: float | None = Resolution,
                  theta_steps: int | None = ThetaSteps, format: Literal["json", "png"] = "json",
-                 mode: Literal["exact", "paper"] = Mode, service: Service = Depends(service_of)):
-    space, _ = service.cspace(env_id, resolution, theta_steps, mode)
+                 mode: Literal["exact", "paper"] = Mode, service: Service = Depends(service_of),
+                 compute: bool = Depends(may_compute)):
+    found = service.cspace(env_id, resolution, theta_steps, mode, compute=compute)
+    if found is None:
+        return token_required(COMPUTING_READ)
+    space, _ = found
     grid = space.grid
     _check_layer(k, grid.nt)
     occupancy = space.occupancy[k]
@@ -97,12 +118,16 @@ def _goal(text: str) -> tuple[float, float, float]:
     return values[0], values[1], values[2]
 
 
-@router.get("/wavefront/layers/{k}", response_model=WavefrontLayer)
+@router.get("/wavefront/layers/{k}", response_model=WavefrontLayer, responses=READ_ERRORS)
 def wavefront_layer(env_id: str, k: int = Layer, goal: str = Query(..., max_length=200, description="x,y,theta_deg"),
                     resolution: float | None = Resolution, theta_steps: int | None = ThetaSteps,
-                    mode: Literal["exact", "paper"] = Mode, service: Service = Depends(service_of)):
+                    mode: Literal["exact", "paper"] = Mode, service: Service = Depends(service_of),
+                    compute: bool = Depends(may_compute)):
     target = _goal(goal)
-    values, grid = service.wavefront(env_id, target, resolution, theta_steps, mode)
+    found = service.wavefront(env_id, target, resolution, theta_steps, mode, compute=compute)
+    if found is None:
+        return token_required(COMPUTING_READ)
+    values, grid = found
     _check_layer(k, grid.nt)
     return {"layer": k, "theta_deg": grid.theta_of(k), "shape": [grid.ny, grid.nx], "goal": list(target),
             "goal_voxel": list(grid.voxel_of(target)), "values": values[k].tolist()}

@@ -165,7 +165,15 @@ class Health(BaseModel):
     version: str
 
 
+class CacheStats(BaseModel):
+    items: int = Field(description="C-space files in the cache directory")
+    bytes: int = Field(description="their total size")
+    max_bytes: int | None = Field(description="the budget (PLANLAB_CACHE_MAX_BYTES); beyond it the least recently used files go")
+    evictions: int = Field(description="files deleted to keep the budget, by any process writing to the directory")
+
+
 class Ready(BaseModel):
     status: str
     database: str
     executor: dict[str, Any]
+    cache: CacheStats

@@ -94,7 +94,7 @@ class Service:
         self.settings = settings or Settings.from_env()
         self.settings.data_dir.mkdir(parents=True, exist_ok=True)
         self.store = Store(self.settings.url)
-        self.cache = CSpaceCache(self.settings.cache_dir)
+        self.cache = CSpaceCache(self.settings.cache_dir, max_bytes=self.settings.cache_max_bytes)
         self.executor = executor or make_executor(self.settings.executor, self.settings.workers)
         self._active: dict[str, _Active] = {}
         self._ended: dict[str, dict] = {}  # insertion order: the oldest is dropped first
@@ -146,7 +146,8 @@ class Service:
         except Exception as error:
             executor = {"kind": getattr(self.executor, "kind", "?"), "workers": 0, "error": type(error).__name__}
         ok = database == "ok" and executor.get("ready", executor.get("workers", 0)) > 0
-        return {"status": "ok" if ok else "unavailable", "database": database, "executor": executor}
+        return {"status": "ok" if ok else "unavailable", "database": database, "executor": executor,
+                "cache": self.cache.stats()}
 
     # -- environments ---------------------------------------------------------
 
@@ -373,13 +374,20 @@ class Service:
         request = self._cspace_request(stored, env, "cspace", resolution, theta_steps, mode)
         return self._submit("cspace", request, env_id, stored["revision"])
 
-    def cspace(self, env_id: str, resolution=None, theta_steps=None, mode: str = "exact") -> tuple[CSpace, dict]:
-        """The C-space of a stored environment (from the cache, else built by the pool) and its summary."""
+    def cspace(self, env_id: str, resolution=None, theta_steps=None, mode: str = "exact", *,
+               compute: bool = True) -> tuple[CSpace, dict] | None:
+        """The C-space of a stored environment (from the cache, else built by the pool) and its summary.
+
+        ``compute=False``: None instead of a build when it is not cached (a read that
+        would start work in the pool; the API asks for the token then).
+        """
         stored, env, grid = self._environment_and_grid(env_id, resolution, theta_steps)
         key = cspace_module.content_key(env, grid, mode)
         space = self.cache.get(key, grid)
         status = "hit"
         if space is None:
+            if not compute:
+                return None
             request = self._cspace_request(stored, env, "cspace", resolution, theta_steps, mode)
             output = self._run_sync(request, env_id, stored["revision"])
             space = self.cache.get(key, grid)
@@ -391,14 +399,19 @@ class Service:
         return space, summary
 
     def wavefront(self, env_id: str, goal: tuple[float, float, float], resolution=None, theta_steps=None,
-                  mode: str = "exact") -> tuple[np.ndarray, Grid]:
-        """The wavefront ``[theta, y, x]`` of ``goal`` over a stored environment's C-space, and its grid."""
+                  mode: str = "exact", *, compute: bool = True) -> tuple[np.ndarray, Grid] | None:
+        """The wavefront ``[theta, y, x]`` of ``goal`` over a stored environment's C-space, and its grid.
+
+        ``compute=False``: None when it is not among the last few computed (see :meth:`cspace`).
+        """
         stored, env, grid = self._environment_and_grid(env_id, resolution, theta_steps)
         memory_key = (cspace_module.content_key(env, grid, mode), grid.voxel_of(goal))
         with self._lock:
             if memory_key in self._wavefronts:
                 self._wavefronts.move_to_end(memory_key)
                 return self._wavefronts[memory_key], grid
+        if not compute:
+            return None
         request = self._cspace_request(stored, env, "wavefront", resolution, theta_steps, mode) | {"goal": list(goal)}
         output = self._run_sync(request, env_id, stored["revision"])
         values = np.frombuffer(zlib.decompress(output["values"]), dtype=np.int32).reshape(output["shape"])

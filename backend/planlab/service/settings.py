@@ -6,6 +6,9 @@ import os
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
+#: The C-space cache's byte budget by default: a laptop's disk takes it without notice.
+DEFAULT_CACHE_MAX_BYTES = 2 * 1024**3
+
 
 def _float(name: str, default: float) -> float:
     value = os.environ.get(name)
@@ -34,6 +37,7 @@ class Settings:
     api_token: str | None = None
     cors_origins: tuple[str, ...] = ()
     sync_wait_s: float = 120.0
+    cache_max_bytes: int = DEFAULT_CACHE_MAX_BYTES
 
     @classmethod
     def from_env(cls, **overrides) -> "Settings":
@@ -48,6 +52,7 @@ class Settings:
             max_body_bytes=_int("PLANLAB_MAX_BODY_BYTES", 5 * 1024 * 1024),
             max_voxels=_int("PLANLAB_MAX_VOXELS", 50_000_000),
             api_token=environ.get("PLANLAB_API_TOKEN") or None,
+            cache_max_bytes=_int("PLANLAB_CACHE_MAX_BYTES", DEFAULT_CACHE_MAX_BYTES),
             cors_origins=tuple(o.strip() for o in environ.get("PLANLAB_CORS_ORIGINS", "").split(",") if o.strip()),
         )
         return replace(settings, **overrides)
