@@ -107,6 +107,7 @@ class Service:
     # -- lifecycle ------------------------------------------------------------
 
     def start(self) -> "Service":
+        self.store.start_checks(self.settings.db_check_interval_s)
         self.executor.start(self)
         self.resubmit_unfinished()
         self._watchdog = threading.Thread(target=self._watch_time_limits, name="planlab-watchdog", daemon=True)
@@ -139,6 +140,8 @@ class Service:
         try:
             self.store.ping()
             database = "ok"
+        except Unavailable as error:  # the store's DatabaseUnavailable: its file deleted or damaged, or unreachable
+            database = f"unavailable: {error.message}"
         except Exception as error:  # reported, not raised: this is the readiness probe
             database = f"unreachable: {type(error).__name__}"
         try:

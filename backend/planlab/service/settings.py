@@ -8,6 +8,8 @@ from pathlib import Path
 
 #: The C-space cache's byte budget by default: a laptop's disk takes it without notice.
 DEFAULT_CACHE_MAX_BYTES = 2 * 1024**3
+#: Seconds between two background integrity checks of the SQLite file (PRAGMA quick_check).
+DEFAULT_DB_CHECK_INTERVAL_S = 30.0
 
 
 def _float(name: str, default: float) -> float:
@@ -38,6 +40,8 @@ class Settings:
     cors_origins: tuple[str, ...] = ()
     sync_wait_s: float = 120.0
     cache_max_bytes: int = DEFAULT_CACHE_MAX_BYTES
+    #: How often the SQLite file gets its integrity check (``PRAGMA quick_check``) in the background; 0: never.
+    db_check_interval_s: float = DEFAULT_DB_CHECK_INTERVAL_S
 
     @classmethod
     def from_env(cls, **overrides) -> "Settings":
@@ -54,6 +58,7 @@ class Settings:
             api_token=environ.get("PLANLAB_API_TOKEN") or None,
             cache_max_bytes=_int("PLANLAB_CACHE_MAX_BYTES", DEFAULT_CACHE_MAX_BYTES),
             cors_origins=tuple(o.strip() for o in environ.get("PLANLAB_CORS_ORIGINS", "").split(",") if o.strip()),
+            db_check_interval_s=_float("PLANLAB_DB_CHECK_INTERVAL_S", DEFAULT_DB_CHECK_INTERVAL_S),
         )
         return replace(settings, **overrides)
 
