@@ -75,7 +75,8 @@ def python_link_distance(bits, goal, nt, ny, nx):
 @pytest.mark.parametrize("kernel, reference", [
     (kernels.wavefront, python_bfs),
     (kernels.link_distance, python_link_distance),
-], ids=["wavefront", "link_distance"])
+    (kernels.link_distance_rays, python_link_distance),
+], ids=["wavefront", "link_distance", "link_distance_rays"])
 @settings(max_examples=60, deadline=None)
 @given(st.integers(1, 5), st.integers(1, 7), st.integers(1, 7), st.floats(0, 0.5), st.integers(0, 2**32 - 1))
 def test_compiled_searches_equal_plain_python_searches(kernel, reference, nt, ny, nx, density, seed):
@@ -83,3 +84,81 @@ def test_compiled_searches_equal_plain_python_searches(kernel, reference, nt, ny
     bits = random_bits(rng, nt, ny, nx, density)
     goal = int(rng.integers(bits.size))
     assert np.array_equal(kernel(bits, goal, nt, ny, nx), reference(bits, goal, nt, ny, nx))
+
+
+# ----------------------------------------------------------------- run search vs ray search
+
+
+def raw_bits(rng, nt, ny, nx, density, theta_modes):
+    """Random bits *not* closed: edges may be free into blocked voxels, EDGE_T free with nt = 1.
+
+    Only the border holds what the kernels assume (EDGE_X on the last column, EDGE_Y on
+    the last row).  Each θ column is random, or (``theta_modes``) made a full free cycle
+    or given exactly one blocked θ edge at a random layer, so that its run wraps.
+    """
+    bits = np.zeros((nt, ny, nx), dtype=np.uint8)
+    for bit in (kernels.VOXEL, kernels.EDGE_X, kernels.EDGE_Y, kernels.EDGE_T):
+        bits |= ((rng.random((nt, ny, nx)) < density) * bit).astype(np.uint8)
+    if theta_modes:
+        mode = rng.integers(0, 3, size=(ny, nx))  # 0: random, 1: full cycle, 2: one blocked edge
+        cut = rng.integers(0, nt, size=(ny, nx))
+        for j in range(ny):
+            for i in range(nx):
+                if mode[j, i]:
+                    bits[:, j, i] &= ~kernels.EDGE_T
+                if mode[j, i] == 2:
+                    bits[cut[j, i], j, i] |= kernels.EDGE_T
+    bits[:, :, nx - 1] |= kernels.EDGE_X
+    bits[:, ny - 1, :] |= kernels.EDGE_Y
+    return bits.reshape(-1)
+
+
+@settings(max_examples=300, deadline=None)
+@given(nt=st.sampled_from([1, 1, 2, 3, 5, 8]), ny=st.integers(1, 6), nx=st.integers(1, 6),
+       density=st.floats(0, 0.6), theta_modes=st.booleans(), closed=st.booleans(),
+       blocked_goal=st.booleans(), seed=st.integers(0, 2**32 - 1))
+def test_run_search_equals_ray_search(nt, ny, nx, density, theta_modes, closed, blocked_goal, seed):
+    """The run search (``link_distance``) gives the ray search's output exactly, dtype and all."""
+    rng = np.random.default_rng(seed)
+    bits = raw_bits(rng, nt, ny, nx, density, theta_modes)
+    if closed:
+        shaped = bits.reshape(nt, ny, nx)
+        kernels.close_edges(shaped)
+    goal = int(rng.integers(bits.size))
+    if blocked_goal:
+        bits[goal] |= kernels.VOXEL
+    else:
+        bits[goal] &= ~kernels.VOXEL  # its edges stay as drawn (closed or not)
+    new = kernels.link_distance(bits, goal, nt, ny, nx)
+    old = kernels.link_distance_rays(bits, goal, nt, ny, nx)
+    assert new.dtype == np.int32 and new.shape == (bits.size,)
+    assert np.array_equal(new, old)
+    if blocked_goal:
+        assert np.all(new == -1)
+    else:
+        assert new[goal] == 0
+
+
+def test_full_theta_cycle_is_one_run_and_a_cut_cycle_wraps():
+    nt, ny, nx = 6, 1, 1
+    bits = np.zeros(nt, dtype=np.uint8)
+    bits[:] |= kernels.EDGE_X | kernels.EDGE_Y  # a single cell: θ moves only
+    assert list(kernels.link_distance(bits, 2, nt, ny, nx)) == [1, 1, 0, 1, 1, 1]
+    bits[3] |= kernels.EDGE_T  # 3 -> 4 blocked: the run is 4, 5, 0, 1, 2, 3 going up
+    assert list(kernels.link_distance(bits, 2, nt, ny, nx)) == [1, 1, 0, 1, 1, 1]
+    bits[0] |= kernels.EDGE_T  # and 0 -> 1: runs {4, 5, 0} and {1, 2, 3}, no way between
+    assert list(kernels.link_distance(bits, 2, nt, ny, nx)) == [-1, 1, 0, 1, -1, -1]
+    assert list(kernels.link_distance(bits, 5, nt, ny, nx)) == [1, -1, -1, -1, 1, 0]
+
+
+def test_links_count_turns_on_an_l_shaped_corridor():
+    # 1 layer, 4 x 4: free along the bottom row and the right column only
+    nt, ny, nx = 1, 4, 4
+    bits = np.full((nt, ny, nx), kernels.VOXEL, dtype=np.uint8)
+    bits[0, 0, :] = 0
+    bits[0, :, 3] = 0
+    kernels.close_edges(bits)
+    links = kernels.link_distance(bits.reshape(-1), 0, nt, ny, nx).reshape(ny, nx)
+    assert list(links[0]) == [0, 1, 1, 1]
+    assert list(links[1:, 3]) == [2, 2, 2]
+    assert np.all(links[1:, :3] == -1)
