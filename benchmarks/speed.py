@@ -333,25 +333,33 @@ def measure_throughput(env, space, pairs: int, seed: int, client: Client | None 
 # --------------------------------------------------------------------------- 8: the CLI
 
 
-def timed_command(argv: list[str]) -> tuple[float, float]:
-    """Wall ms and peak RSS (MB) of one run of ``argv`` (its own, from wait4)."""
+def timed_command(argv: list[str]) -> float:
+    """Wall ms of one run of ``argv``."""
     started = time.perf_counter()
-    process = subprocess.Popen(argv, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    _, status, usage = os.wait4(process.pid, 0)
-    elapsed = (time.perf_counter() - started) * 1000.0
-    process.returncode = os.waitstatus_to_exitcode(status)
-    if process.returncode != 0:
-        raise RuntimeError(f"{' '.join(argv)} exited with {process.returncode}")
-    return elapsed, usage.ru_maxrss / 1024.0
+    subprocess.run(argv, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, check=True)
+    return (time.perf_counter() - started) * 1000.0
+
+
+#: Runs ``planlab plan`` in-process and prints the process's own peak RSS (kB).  VmHWM, not
+#: ``ru_maxrss``: the latter survives exec, so a child forked from this big process would report ours.
+PEAK_PROBE = (
+    "import contextlib, io, sys; from planlab.cli import main\n"
+    "with contextlib.redirect_stdout(io.StringIO()): main(sys.argv[1:])\n"
+    "print(next(l.split()[1] for l in open('/proc/self/status') if l.startswith('VmHWM')))"
+)
+
+
+def peak_memory_mb(args: list[str]) -> float:
+    out = subprocess.run([sys.executable, "-c", PEAK_PROBE, *args], cwd=ROOT, check=True, capture_output=True, text=True)
+    return int(out.stdout.split()[-1]) / 1024.0
 
 
 def measure_cli(repeats: int) -> dict:
     planlab = Path(sys.executable).with_name("planlab")
     command = [str(planlab)] if planlab.exists() else [sys.executable, "-m", "planlab.cli"]
-    plans = [timed_command(command + ["plan", str(CLI_MAP.relative_to(ROOT)), "--planner", "all"]) for _ in range(repeats)]
-    helps = [timed_command(command + ["--help"]) for _ in range(repeats)]
-    return {"plan_ms": median(w for w, _ in plans), "plan_rss_mb": max(r for _, r in plans),
-            "help_ms": median(w for w, _ in helps), "runs": repeats}
+    plan = ["plan", str(CLI_MAP.relative_to(ROOT)), "--planner", "all"]
+    return {"plan_ms": median(timed_command(command + plan) for _ in range(repeats)), "plan_rss_mb": peak_memory_mb(plan),
+            "help_ms": median(timed_command(command + ["--help"]) for _ in range(repeats)), "runs": repeats}
 
 
 # --------------------------------------------------------------------------- the report
