@@ -210,10 +210,12 @@ def _connect(space: CSpace, asked: Configuration, verifier: PathVerifier):
             for i in range(max(i0 - 1, 0), min(i0 + 2, grid.nx)):
                 x, y, theta = grid.configuration_of((k, j, i))
                 turn = abs((theta - asked[2] + 180.0) % 360.0 - 180.0)
-                candidates.append((math.hypot(x - asked[0], y - asked[1]), turn, (k, j, i)))
+                # nearest first; ties (a point on a cell's corner) to the cell that holds the point
+                distance = round(math.hypot(x - asked[0], y - asked[1]), 9)
+                candidates.append((distance, round(turn, 9), (k, j, i) != (k0, j0, i0), (k, j, i)))
     candidates.sort()
     blocked = hit = None  # the nearest failure of each kind, for the reason
-    for _, _, voxel in candidates:
+    for *_, voxel in candidates:
         if space.bits[voxel] & kernels.VOXEL:
             blocked = blocked or f"its voxel {list(voxel)} is blocked at resolution {grid.resolution:g}"
             continue

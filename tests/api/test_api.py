@@ -122,7 +122,9 @@ def test_upload_job_result_for_every_planner(client, stored_env, planner):
     (entry,) = result["results"]
     assert entry["planner"] == planner and entry["query"] == 0
     assert entry["found"] and entry["verified"]
-    assert entry["path"][0][:2] == pytest.approx([2.25, 2.25]) and entry["metrics"]["moves"] > 0
+    # from the asked start (2, 2) to the centre of the cell that holds it, then on the grid
+    assert entry["path"][0][:2] == pytest.approx([2.0, 2.0]) and entry["path"][1][:2] == pytest.approx([2.25, 2.25])
+    assert entry["metrics"]["moves"] > 0
 
 
 def test_record_expansion_puts_the_settle_order_in_the_result(client, stored_env):
