@@ -7,6 +7,7 @@ executor, resubmission of unfinished jobs) and stops it on shutdown.
 from __future__ import annotations
 
 import logging
+import sys
 from contextlib import asynccontextmanager
 from pathlib import Path
 
@@ -19,6 +20,11 @@ from . import routes_cspace, routes_environments, routes_jobs, routes_system
 from .errors import GuardMiddleware, install_error_handlers
 
 log = logging.getLogger("planlab.api")
+#: The GIL switch interval while the API serves (Python's default: 5 ms).  Submissions and the
+#: executor's events are CPU-bound Python in threads; at 1 ms the event loop that answers
+#: ``GET /jobs/{id}`` gets the GIL back sooner: p95 of those polls during a burst of 300
+#: submissions fell by about a third (``benchmarks/burst_probe.py``, docs/api.md).
+SWITCH_INTERVAL_S = 0.001
 
 
 def create_app(settings: Settings | None = None, *, service: Service | None = None,
@@ -28,6 +34,8 @@ def create_app(settings: Settings | None = None, *, service: Service | None = No
 
     @asynccontextmanager
     async def lifespan(app: FastAPI):
+        previous_switch_interval = sys.getswitchinterval()
+        sys.setswitchinterval(SWITCH_INTERVAL_S)
         running = service or Service(settings)
         running.start()
         if preload is not None and running.store.count_environments() == 0:
@@ -37,6 +45,7 @@ def create_app(settings: Settings | None = None, *, service: Service | None = No
             yield
         finally:
             running.stop()
+            sys.setswitchinterval(previous_switch_interval)
 
     app = FastAPI(
         title="planlab",
