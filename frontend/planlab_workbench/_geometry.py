@@ -146,19 +146,25 @@ def unit_square(z_thickness: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
     return corners, faces
 
 
+#: The wavefront's colour ramp (viridis-like ends, readable under the map): the goal (distance 0), half-way, the farthest.
+WAVEFRONT_RAMP = ((68, 1, 84), (33, 145, 140), (253, 231, 37))
+
+
 def wavefront_image(values: Sequence[Sequence[int]]) -> np.ndarray:
-    """An RGBA image (row 0 at the top, i.e. the largest y) colouring wavefront distances; unreachable is clear."""
+    """An RGBA image colouring wavefront distances (0 dark, the farthest yellow); unreachable is clear.
+
+    Row j of the image is grid row j, the smallest y first, as for :func:`layer_image`: viser's image
+    plane puts the image's first row at the bottom (smallest y) of the map."""
     grid = np.asarray(values, dtype=np.float64)
     reachable = grid >= 0
     top = grid[reachable].max() if reachable.any() else 1.0
     t = np.where(reachable, grid / max(top, 1.0), 0.0)
-    # A short blue -> yellow ramp (viridis-like ends) that stays readable under the map.
-    low, mid, high = np.array([68, 1, 84]), np.array([33, 145, 140]), np.array([253, 231, 37])
+    low, mid, high = (np.array(colour) for colour in WAVEFRONT_RAMP)
     rgb = np.where(t[..., None] < 0.5, low + (mid - low) * (t[..., None] * 2), mid + (high - mid) * ((t[..., None] - 0.5) * 2))
     rgba = np.zeros((*grid.shape, 4), dtype=np.uint8)
     rgba[..., :3] = rgb.astype(np.uint8)
     rgba[..., 3] = np.where(reachable, 170, 0)
-    return rgba[::-1]
+    return rgba
 
 
 def path_segments_3d(path: Sequence[Sequence[float]], height_per_degree: float) -> np.ndarray:

@@ -20,8 +20,8 @@ import pytest
 from planlab_workbench import Workbench
 from planlab_workbench import _geometry as geo
 
-from ._page import (check_only, canvas_png, changed_fraction, choose, open_page, open_tab, session_of, set_number, set_slider,
-                    wait_for_camera, wait_for_layer, wait_until)
+from ._page import (canvas_box, check_only, canvas_png, changed_fraction, choose, open_page, open_tab, session_of, set_number,
+                    set_slider, wait_for_camera, wait_for_layer, wait_until, world_to_screen)
 from .conftest import ApiProcess, free_port
 from .test_workbench import ROOM
 
@@ -163,13 +163,62 @@ def test_wavefront_colours_the_current_layer(tab, client, inspected, screenshots
     coloured = canvas_png(page)
     assert changed_fraction(before, coloured) > 0.02, "the colour map did not appear on the canvas"
     coloured.save(screenshots / "22-wavefront.png")
-    set_slider(page, "θ layer", 6)  # 90°: another layer, another set of reachable cells
+    set_slider(page, "θ layer", 6)  # 90°: another layer, another set of reachable cells; the goal's θ, so its cell is 0
     wait_until(lambda: session.view.shown["wavefront_layer"] == 6, 30, message="the wavefront of layer 6")
     assert session.view.shown["wavefront_reachable"] == reachable(6)
+    _wait_until_upright(page, session, client.wavefront_layer(inspected["id"], 6, goal=goal, **GRID), before)
+    canvas_png(page).save(screenshots / "22-wavefront-goal-layer.png")
     page.get_by_label("Wavefront of the goal", exact=True).uncheck()
     wait_until(lambda: not session.view.shown["wavefront"], 30, message="the wavefront hidden")
     set_slider(page, "θ layer", 0)
     wait_until(lambda: session.view.shown["layer"] == 0, 30, message="layer 0")
+
+
+def _wait_until_upright(page, session, wavefront: dict, under) -> None:
+    """The colour map is not upside down: on the goal's own layer, beside the goal (near the top of the map)
+    the canvas shows the ramp's zero end, and at the mirror image of that spot (near the bottom) a farther
+    colour, not the other way round. ``under`` is the canvas without the colour map.
+
+    The spot is a free cell just below and left of the goal, clear of the goal's marker, label and handle.
+    Waits (bounded) for the browser to draw the layer's image; a flipped image never passes."""
+    resolution, bounds = GRID["resolution"], INSPECT["bounds"]
+    near = (INSPECT["goal"][0] - 2.0, INSPECT["goal"][1] - 3.0)
+    mirror = (near[0], bounds[1] + bounds[3] - near[1])
+    values = np.asarray(wavefront["values"])
+
+    def cell(point):
+        return int((point[1] - bounds[1]) // resolution), int((point[0] - bounds[0]) // resolution)
+
+    assert 0 <= values[cell(near)] <= 3 and values[cell(mirror)] >= 10, (values[cell(near)], values[cell(mirror)])
+    box = canvas_box(page)
+
+    def pixel(image, point) -> np.ndarray:
+        sx, sy = world_to_screen(page, session, *point)
+        px, py = int(round(sx - box["x"])), int(round(sy - box["y"]))
+        return np.median(np.asarray(image, dtype=float)[py - 2:py + 3, px - 2:px + 3].reshape(-1, 3), axis=0)
+
+    def blended(background, point) -> np.ndarray:  # the map's pixel under the colour of ``point``'s cell
+        # The ramp's colour of that cell's value, from a one-row image (which no row order can turn over).
+        rgba = geo.wavefront_image([[values[cell(point)], values.max()]])[0, 0].astype(float)
+        return background + (rgba[:3] - background) * rgba[3] / 255.0
+
+    problems: list[str] = []
+
+    def upright() -> bool:
+        shown_image = canvas_png(page)
+        problems.clear()
+        for here, there in ((near, mirror), (mirror, near)):
+            background, shown = pixel(under, here), pixel(shown_image, here)
+            own, other = blended(background, here), blended(background, there)
+            if not np.linalg.norm(shown - own) < np.linalg.norm(shown - other):
+                problems.append(f"at {here} the canvas shows {shown.round()}, nearer the colour of {there} "
+                                f"({other.round()}) than its own ({own.round()})")
+        return not problems
+
+    try:
+        wait_until(upright, 30, 0.5, "the colour map of the goal's layer on the canvas")
+    except AssertionError:
+        raise AssertionError("the wavefront is drawn upside down: " + "; ".join(problems)) from None
 
 
 def test_voxel_stack_toggles_the_3d_view(tab, client, inspected, screenshots):

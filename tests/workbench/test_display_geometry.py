@@ -66,11 +66,16 @@ def test_layer_runs_become_quads_over_exactly_the_blocked_cells():
     assert geo.layer_runs({"rows": [[], []]}).shape == (0, 3)
 
 
-def test_wavefront_image_is_clear_where_unreachable_and_flipped_to_image_rows():
-    image = geo.wavefront_image([[0, 1], [-1, 4]])
-    assert image.shape == (2, 2, 4)
-    assert image[0, 0, 3] == 0          # row j=1 (top of the image), i=0 is unreachable
-    assert image[1, 0, 3] > 0 and tuple(image[1, 0, :3]) != tuple(image[0, 1, :3])
+def test_wavefront_image_rows_are_grid_rows_and_unreachable_is_clear():
+    # The goal near the top of the map (row j=2 of 3, the largest y): viser's image plane draws the image's
+    # first row at the smallest y, so the image's row j must be grid row j for the zero to land on the goal.
+    values = [[6, 5, 4], [-1, 2, 3], [2, 0, 1]]
+    image = geo.wavefront_image(values)
+    assert image.shape == (3, 3, 4)
+    assert tuple(image[2, 1, :3]) == geo.WAVEFRONT_RAMP[0] and image[2, 1, 3] > 0  # the goal's cell: the zero colour
+    assert tuple(image[0, 0, :3]) == geo.WAVEFRONT_RAMP[2]                         # the farthest cell
+    assert image[1, 0, 3] == 0 and (image[..., 3] > 0).sum() == 8                  # only the unreachable cell is clear
+    assert tuple(image[0, 1, :3]) != tuple(image[2, 1, :3])
 
 
 def test_three_d_path_skips_the_seam_at_360_degrees():
