@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import time
+
 import httpx
 import pytest
 from apitools import SMALL_ENV, SMALL_GRID, slow_job
@@ -69,8 +71,6 @@ def test_an_inline_environment_plans_inline_too(client):
 
 def test_a_queued_plan_whose_client_left_is_cancelled(make_server):
     # A workbench drag moves on and drops its request: the job must not wait for a worker.
-    import time
-
     server = make_server(PLANLAB_WORKERS="1").start()
     with server.client() as api:
         busy = api.submit(**slow_job(queries=40))
@@ -83,3 +83,27 @@ def test_a_queued_plan_whose_client_left_is_cancelled(make_server):
             time.sleep(0.1)
         assert len(api.jobs(status="cancelled", environment_id=env["id"])) == 1
         api.cancel(busy["id"])
+
+
+def test_a_plan_someone_waits_for_runs_before_queued_batch_jobs(make_server):
+    # The classroom demo drags the box while a benchmark's jobs fill the queue.
+    import threading
+
+    server = make_server(PLANLAB_WORKERS="1").start()
+    with server.client() as api:
+        env = api.upload_environment(SMALL_ENV)
+        busy = api.submit(**slow_job(queries=40))
+        batch = [api.submit(planners=["rg"], environment_id=env["id"], grid=SMALL_GRID) for _ in range(3)]
+        answer = {}
+        waiting = threading.Thread(target=lambda: answer.update(api.plan(
+            planners=["rg"], environment_id=env["id"], grid=SMALL_GRID, wait_ms=10_000)))
+        waiting.start()
+        deadline = time.monotonic() + 30
+        while len(api.jobs(status="queued")) < 4 and time.monotonic() < deadline:
+            time.sleep(0.05)
+        api.cancel(busy["id"])  # frees the worker (it is restarted)
+        waiting.join(timeout=120)
+        assert answer["job"]["status"] == "succeeded"
+        for job in batch:
+            ended = api.wait(job["id"], timeout=120)
+            assert ended["status"] == "succeeded" and ended["started_at"] > answer["job"]["started_at"]

@@ -26,7 +26,7 @@ class HandDriven:
     def start(self, events) -> None:
         pass
 
-    def submit(self, job_id, tasks) -> None:
+    def submit(self, job_id, tasks, urgent=False) -> None:
         self.submitted.append(job_id)
 
     def cancel(self, job_id) -> None:

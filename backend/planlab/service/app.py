@@ -290,7 +290,7 @@ class Service:
     def _enqueue(self, job: dict, tasks: list[Task], sync: bool = False) -> None:
         with self._lock:
             self._active[job["id"]] = _Active(job=job, tasks=len(tasks), sync=sync)
-        self.executor.submit(job["id"], tasks)
+        self.executor.submit(job["id"], tasks, urgent=sync)
 
     def job_snapshot(self, job_id: str) -> dict | None:
         """The job object if memory has it (active, or ended recently), else None; never waits.

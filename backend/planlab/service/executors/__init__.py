@@ -32,7 +32,8 @@ class Executor(Protocol):
 
     def start(self, events: Events) -> None: ...
 
-    def submit(self, job_id: str, tasks: list[Task]) -> None: ...
+    def submit(self, job_id: str, tasks: list[Task], urgent: bool = False) -> None:
+        """Run the tasks; ``urgent``: a request waits for them, so they go before queued work."""
 
     def cancel(self, job_id: str) -> None: ...
 

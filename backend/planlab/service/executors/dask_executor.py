@@ -25,6 +25,10 @@ def run_remote(name: str, payload: dict) -> dict:
     return tasks.run(name, payload, lambda fraction, message: None)
 
 
+#: Dask's priority for tasks a request waits for (higher runs first).
+URGENT_PRIORITY = 10
+
+
 class DaskExecutor:
     kind = "dask"
 
@@ -42,9 +46,10 @@ class DaskExecutor:
         self._events = events
         self._client = Client(self.address, timeout=self.connect_timeout, set_as_default=False)
 
-    def submit(self, job_id: str, tasks: list[Task]) -> None:
+    def submit(self, job_id: str, tasks: list[Task], urgent: bool = False) -> None:
         futures = [
-            self._client.submit(run_remote, name, payload, key=f"planlab-{job_id}-{index}", pure=False)
+            self._client.submit(run_remote, name, payload, key=f"planlab-{job_id}-{index}", pure=False,
+                                priority=URGENT_PRIORITY if urgent else 0)
             for index, (name, payload) in enumerate(tasks)
         ]
         with self._lock:

@@ -103,6 +103,8 @@ class LocalPool:
         self.size = max(0, int(workers))
         self._workers: list[_Worker] = []
         self._queue: collections.deque[tuple[str, int, str, dict]] = collections.deque()
+        #: Tasks someone waits for (POST /plan, a C-space layer): dispatched before the queue.
+        self._urgent: collections.deque[tuple[str, int, str, dict]] = collections.deque()
         self._lock = threading.Lock()
         self._wake_reader, self._wake_writer = CONTEXT.Pipe(duplex=False)
         self._events: Events | None = None
@@ -120,16 +122,19 @@ class LocalPool:
         self._thread = threading.Thread(target=self._supervise, name="planlab-pool", daemon=True)
         self._thread.start()
 
-    def submit(self, job_id: str, tasks: list[Task]) -> None:
+    def submit(self, job_id: str, tasks: list[Task], urgent: bool = False) -> None:
+        """Queue the job's tasks; ``urgent`` ones go before every ordinary task (first come, first served among them)."""
         with self._lock:
+            line = self._urgent if urgent else self._queue
             for index, (name, payload) in enumerate(tasks):
-                self._queue.append((job_id, index, name, payload))
+                line.append((job_id, index, name, payload))
         self._wake()
 
     def cancel(self, job_id: str) -> None:
         """Drop the job's queued tasks and stop the workers running it."""
         with self._lock:
             self._queue = collections.deque(t for t in self._queue if t[0] != job_id)
+            self._urgent = collections.deque(t for t in self._urgent if t[0] != job_id)
             self._to_stop.add(job_id)
         self._wake()
 
@@ -138,7 +143,7 @@ class LocalPool:
             alive = [w for w in self._workers if w.process.is_alive()]
             ready = [w for w in alive if w.ready]
             return {"kind": self.kind, "workers": len(alive), "ready": len(ready), "busy": sum(1 for w in alive if w.task),
-                    "queued_tasks": len(self._queue), "pids": [w.pid for w in alive]}
+                    "queued_tasks": len(self._queue) + len(self._urgent), "pids": [w.pid for w in alive]}
 
     def shutdown(self) -> None:
         self._stopping = True
@@ -191,14 +196,15 @@ class LocalPool:
         starting: list[str] = []
         with self._lock:
             for worker in self._workers:
-                if not self._queue:
+                if not (self._urgent or self._queue):
                     break
                 if worker.ready and worker.task is None and worker.process.is_alive():
-                    job_id, index, name, payload = self._queue.popleft()
+                    line = self._urgent if self._urgent else self._queue
+                    job_id, index, name, payload = line.popleft()
                     try:
                         worker.connection.send((job_id, index, name, payload))
                     except (OSError, ValueError):
-                        self._queue.appendleft((job_id, index, name, payload))
+                        line.appendleft((job_id, index, name, payload))
                         continue
                     worker.task = (job_id, index)
                     starting.append(job_id)
