@@ -42,6 +42,7 @@ from .core import kernels
 from .core.cspace import CSpace, CSpaceMode
 from .core.environment import Environment
 from .core.errors import InvalidInput
+from .core.geometry import obstacle_geometry
 from .core.grid import DEFAULT_MAX_VOXELS, Grid, make_grid
 from .core.problem import Problem, compute_goal_field, make_problem
 from .core.result import PlanResult, Segment, not_found
@@ -164,7 +165,9 @@ def validate_plan(
         raise InvalidInput("params", f"parameters given for planners not requested: {', '.join(sorted(unknown))}")
     parsed = {pid: get_planner(pid).parse_params((params or {}).get(pid)) for pid in ids}
     grid = make_grid(env, resolution, theta_steps, max_voxels=max_voxels)
-    problems = [make_problem(env, None, start, goal) for start, goal in (list(queries) if queries else [(None, None)])]
+    obstacles = obstacle_geometry(env)  # once for every query's check
+    problems = [make_problem(env, None, start, goal, obstacles=obstacles)
+                for start, goal in (list(queries) if queries else [(None, None)])]
     return PlanRequest(env=env, planners=ids, params=parsed, grid=grid, problems=problems, mode=mode)
 
 

@@ -25,6 +25,7 @@ from . import kernels
 from .cspace import CSpace
 from .environment import Environment, PolygonRobot, check_configuration
 from .errors import InvalidInput
+from .geometry import obstacle_geometry
 
 #: ``provider(name, space, goal_flat) -> array``: a per-goal field of the C-space.
 GoalFieldProvider = Callable[[str, CSpace, int], np.ndarray]
@@ -136,18 +137,20 @@ def parse_configuration(env: Environment, value, name: str) -> tuple[float, floa
     return value
 
 
-def make_problem(env: Environment, space: CSpace, start=None, goal=None) -> Problem:
+def make_problem(env: Environment, space: CSpace, start=None, goal=None, *, obstacles=None) -> Problem:
     """A problem on ``space`` for ``start``/``goal`` (default the environment's).
 
     Raises :class:`InvalidInput` when a configuration is missing, lacks θ for a polygon
-    robot, lies outside the bounds or in collision (naming the obstacle).
+    robot, lies outside the bounds or in collision (naming the obstacle).  ``obstacles``:
+    the environment's shapely obstacles, when the caller checks many queries.
     """
+    obstacles = obstacle_geometry(env) if obstacles is None else obstacles
     configurations = {}
     for name, given, default in (("start", start, env.start), ("goal", goal, env.goal)):
         value = given if given is not None else default
         if value is None:
             raise InvalidInput(name, "missing: the environment has no default and none was given")
         value = parse_configuration(env, value, name)
-        check_configuration(env, value, name)
+        check_configuration(env, value, name, obstacles=obstacles)
         configurations[name] = value
     return Problem(env=env, space=space, start=configurations["start"], goal=configurations["goal"])
