@@ -16,7 +16,7 @@ from .deps import COMMON, SUBMIT_ERRORS, WRITES, accepted, errors, service_of, s
 from .schemas import BenchmarkRequest, Job, JobPage, JobStatus, PlanNowRequest, PlanNowResponse, PlanRequest
 
 router = APIRouter(tags=["jobs"], responses=COMMON)
-EVENT_POLL_S = 0.2
+EVENT_POLL_S = 0.05  # memory only: a change reaches the stream within 50 ms
 #: How often POST /plan looks whether its client is still there while it waits.
 PLAN_POLL_S = 0.05
 HEARTBEAT_S = 10.0
