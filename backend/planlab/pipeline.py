@@ -116,17 +116,21 @@ def build_cspace(env: Environment, grid: Grid, mode: CSpaceMode = "exact") -> tu
 
 
 def resolve_planners(env: Environment, planner_ids: Iterable[str] | None) -> list[str]:
-    """Expand ``all`` / None to the paper's seven and check each id against the robot kind."""
+    """Expand ``all`` / None to the paper's seven and check each id against the robot kind.
+
+    Every id given is checked, beside ``all`` too (``["all", "zzz"]`` is refused, not read
+    as ``["all"]``); ``all`` expands where it stands, without repeating an id.
+    """
     ids = list(planner_ids or ["all"])
-    if "all" in ids:
-        ids = [p for p in BOX_PUSHING if env.robot.kind in PLANNERS[p].robot_kinds]
+    for planner_id in ids:
+        if planner_id != "all" and env.robot.kind not in get_planner(planner_id).robot_kinds:
+            raise InvalidInput("planners", f"planner {planner_id!r} does not support {env.robot.kind} robots")
+    paper = [p for p in BOX_PUSHING if env.robot.kind in PLANNERS[p].robot_kinds]
     seen: list[str] = []
     for planner_id in ids:
-        spec = get_planner(planner_id)
-        if env.robot.kind not in spec.robot_kinds:
-            raise InvalidInput("planners", f"planner {planner_id!r} does not support {env.robot.kind} robots")
-        if planner_id not in seen:
-            seen.append(planner_id)
+        for chosen in paper if planner_id == "all" else [planner_id]:
+            if chosen not in seen:
+                seen.append(chosen)
     return seen
 
 

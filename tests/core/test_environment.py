@@ -6,7 +6,8 @@ import json
 
 import pytest
 
-from planlab.core.environment import load_environment, parse_environment
+from planlab.core.environment import (MAX_DESCRIPTION_LENGTH, MAX_JSON_DEPTH, MAX_NAME_LENGTH, decode_json, json_depth,
+                                    load_environment, parse_environment)
 from planlab.core.errors import InvalidInput
 from planlab.core.grid import make_grid
 
@@ -147,3 +148,118 @@ def test_load_environment_reports_bad_json(tmp_path):
     with pytest.raises(InvalidInput) as info:
         load_environment(path)
     assert info.value.field == "file" and "line 1" in str(info.value)
+
+
+# -- GeoJSON import, strict numbers, limits ------------------------------------
+
+
+def feature_collection(coordinates=None, geometry_type="Polygon", **members) -> dict:
+    geometry = {"type": geometry_type, "coordinates": coordinates or [[[4, 4], [6, 4], [6, 6], [4, 6], [4, 4]]]}
+    return {"type": "FeatureCollection",
+            "features": [{"type": "Feature", "id": "block", "properties": {}, "geometry": geometry}], **members}
+
+
+@pytest.mark.parametrize(("document", "field", "words"), [
+    (feature_collection([["a", "b", "c"]]), "features[0].geometry.coordinates[0][0]", "expected a position [x, y], got a string"),
+    (feature_collection([[[1], [2], [3]]]), "features[0].geometry.coordinates[0][0]", "at least 2 items"),
+    (feature_collection([1, 2]), "features[0].geometry.coordinates[0]", "expected a linear ring"),
+    (feature_collection([[[True, 4], [6, 4], [6, 6]]]), "features[0].geometry.coordinates[0][0][0]", "got true"),
+    (feature_collection([[[4, 4], [6, 4], [6, "6"]]]), "features[0].geometry.coordinates[0][2][1]", "got a string"),
+    (feature_collection([[[[4, 4], [6, 4], [6, 6]]], 7], "MultiPolygon"), "features[0].geometry.coordinates[1]",
+     "expected a polygon"),
+    (feature_collection([[[4, 4], [6, 4], [6, 6]], [[4.5, 4.5], [5, 4.5], [5, 5]]]),
+     "features[0].geometry.coordinates[1]", "holes are not supported"),
+    (feature_collection([1, 2], "Point"), "features[0].geometry", "'Point'"),
+    (feature_collection(planlab=[1, 2]), "planlab", "valid dictionary"),
+    (feature_collection(planlab={"bounds": [0, 0, 10, 10], "start": [True, 1, 0]}), "planlab.start[0]", "got true"),
+    (feature_collection(planlab={"bounds": [100, 100, 110, 110]}), 'features[0] (id "block")', "outside the bounds"),
+    (feature_collection(planlab={"obstacles": []}), "planlab.obstacles", "its features"),
+    (feature_collection(properties={"name": "n" * 201}), "properties.name", "at most 200"),
+    (feature_collection([[[0, 0], [4, 4], [4, 0], [0, 4]]]), 'features[0] (id "block")', "self-intersecting"),
+    ({"type": "FeatureCollection", "features": {}}, "features", "valid list"),
+    ({"type": "FeatureCollection", "features": [{"type": "Feature", "geometry": None}]}, "features[0].geometry",
+     "valid dictionary"),
+    ({"type": "FeatureCollection", "features": [{"type": "Feature", "properties": [1], "geometry": {}}]},
+     "features[0].properties", "valid dictionary"),
+    ({"type": "FeatureCollection", "features": [{"id": [1], "geometry": {}}]}, "features[0].id", "a string or a number"),
+    ({"type": "FeatureCollection", "features": [{"properties": {"id": True}, "geometry": {}}]},
+     "features[0].properties.id", "got true"),
+    (with_changes(obstacles=feature_collection([["a"]])), "obstacles.features[0].geometry.coordinates[0][0]", "position"),
+])
+def test_geojson_errors_name_the_place_in_the_collection(document, field, words):
+    error = refused(document)
+    assert error.field == field and words in error.reason, str(error)
+
+
+def test_geojson_ids_parts_altitudes_and_foreign_members():
+    square = [[[0, 0], [2, 0], [2, 2], [0, 2], [0, 0]]]
+    moved = [[[x + 5, y, 1.5] for x, y in square[0]]]  # an altitude is ignored
+    document = feature_collection(bbox=[0, 0, 7, 2], properties={"name": "parts", "colour": "red"})
+    document["features"] = [
+        {"type": "Feature", "id": 7, "geometry": {"type": "MultiPolygon", "coordinates": [square, moved]}},
+        {"properties": {"id": "from-properties"}, "geometry": {"type": "Polygon", "coordinates": square}, "x": 1},
+        {"type": "Feature", "geometry": {"type": "MultiPolygon", "coordinates": []}},
+    ]
+    env = parse_environment(document)
+    assert [o.id for o in env.obstacles] == ["7-0", "7-1", "from-properties"] and env.name == "parts"
+    assert env.obstacles[1].polygon[0] == (5.0, 0.0)
+
+
+def test_booleans_and_strings_are_not_numbers():
+    assert refused(with_changes(start=[True, 1, 0])).field == "start[0]"
+    assert refused(with_changes(goal=[90, 50, False])).field == "goal[2]"
+    assert refused(with_changes(bounds=[0, 0, True, 60])).field == "bounds[2]"
+    assert refused(with_changes(bounds=[0, 0, "100", 60])).field == "bounds[2]"
+    assert refused(with_changes(robot={"kind": "point", "margin": True})).field == "robot.margin"
+    robot = {"kind": "polygon", "footprint": [[-6, -3], [6, -3], [6, 3], [-6, True]]}
+    assert refused(with_changes(robot=robot)).field == "robot.footprint[3][1]"
+    assert refused(with_changes(grid={"resolution": True})).field == "grid.resolution"
+    assert refused(with_changes(grid={"resolution": 1, "theta_steps": True})).field == "grid.theta_steps"
+    pillar = {"id": "pillar", "polygon": [[60, 10], [70, 10], [70, 20], [60, False]]}
+    assert refused(with_changes(obstacles=[pillar])).field == 'obstacles[0] (id "pillar").polygon[3][1]'
+    assert parse_environment(with_changes(start=[10, 10])).start == (10.0, 10.0, 0.0)  # integers are numbers
+
+
+def test_names_ids_and_descriptions_have_a_length_limit():
+    assert refused(with_changes(name="x" * (MAX_NAME_LENGTH + 1))).field == "name"
+    parse_environment(with_changes(name="x" * MAX_NAME_LENGTH))
+    obstacle = {"id": "i" * (MAX_NAME_LENGTH + 1), "polygon": [[60, 10], [70, 10], [70, 20]]}
+    assert refused(with_changes(obstacles=[obstacle])).field.endswith(".id")
+    assert refused(with_changes(description="d" * (MAX_DESCRIPTION_LENGTH + 1))).field == "description"
+
+
+def test_an_obstacle_entirely_outside_the_bounds_is_refused_one_that_overlaps_them_is_kept():
+    far = {"id": "far", "polygon": [[500, 500], [510, 500], [510, 510]]}
+    error = refused(with_changes(obstacles=[far]))
+    assert error.field == 'obstacles[0] (id "far")' and "outside the bounds [0, 0, 100, 60]" in error.reason
+    overlapping = {"id": "edge", "polygon": [[95, 55], [120, 55], [120, 80], [95, 80]]}
+    assert parse_environment(with_changes(obstacles=[overlapping])).obstacles[0].id == "edge"
+
+
+@pytest.mark.parametrize(("text", "depth"), [
+    ("1", 0), ("[]", 1), ('{"a": [[1, "]]]"], {}]}', 3), ('["[[[", "\\"[", "\\\\"]', 1), ('"[[[', 0),
+    ("[" * 1000, 1000), ('["\\', 1),
+])
+def test_json_depth_counts_brackets_outside_strings(text, depth):
+    assert json_depth(text) == depth == json_depth(text.encode("utf-16"))
+
+
+def test_decode_json_refuses_deep_nesting_before_parsing():
+    for deep in (b"[" * 100_000 + b"]" * 100_000, b'{"a":' * 5_000 + b"1" + b"}" * 5_000):
+        with pytest.raises(InvalidInput) as info:
+            decode_json(deep, "file")
+        assert info.value.field == "file" and f"limit of {MAX_JSON_DEPTH}" in info.value.reason
+    at_limit = "[" * MAX_JSON_DEPTH + "]" * MAX_JSON_DEPTH
+    assert json_depth(json.dumps(decode_json(at_limit))) == MAX_JSON_DEPTH
+    with pytest.raises(InvalidInput, match="limit"):
+        decode_json("[" + at_limit + "]")
+    with pytest.raises(InvalidInput, match="not valid JSON"):
+        decode_json(b"\xff\xfe\xfa")
+
+
+def test_load_environment_refuses_a_deep_file(tmp_path):
+    path = tmp_path / "deep.json"
+    path.write_text("[" * 100_000)
+    with pytest.raises(InvalidInput) as info:
+        load_environment(path)
+    assert info.value.field == "file" and "deep" in info.value.reason

@@ -1,13 +1,12 @@
 """Every error leaves the API as ``{"error": {"code", "message", "field"}}``, never a trace.
 
-Also the two ASGI guards that run before any route: the request body limit (413) and
-the bearer token for writes (401).
+Also the ASGI guards that run before any route: the bearer token for writes (401), the
+request body limit (413) and the nesting-depth limit of JSON bodies (422).
 """
 
 from __future__ import annotations
 
 import hmac
-import json
 import logging
 
 from fastapi import FastAPI, Request
@@ -15,12 +14,18 @@ from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
+from ..core.environment import check_json_depth, decode_json
 from ..core.errors import InvalidInput
 from ..service.errors import Conflict, NotFound, ServiceError, TooBusy, TooLarge, Unavailable, refine
 
 log = logging.getLogger("planlab.api")
 
-STATUS = {NotFound: 404, Conflict: 409, TooLarge: 413, TooBusy: 429, Unavailable: 503}
+
+class UnsupportedMediaType(ServiceError):
+    code = "unsupported_media_type"
+
+
+STATUS = {NotFound: 404, Conflict: 409, TooLarge: 413, UnsupportedMediaType: 415, TooBusy: 429, Unavailable: 503}
 HTTP_CODES = {400: "bad_request", 401: "unauthorized", 404: "not_found", 405: "method_not_allowed",
               406: "not_acceptable", 413: "too_large", 415: "unsupported_media_type", 422: "invalid_input"}
 WRITE_METHODS = frozenset({"POST", "PUT", "DELETE", "PATCH"})
@@ -73,6 +78,18 @@ class _BodyTooLarge(Exception):
     pass
 
 
+def is_json_media_type(content_type: str | None) -> bool:
+    """``application/json``, ``application/<anything>+json`` (e.g. ``geo+json``), or none given (read as JSON)."""
+    media_type = (content_type or "").split(";", 1)[0].strip().lower()
+    return media_type in ("", "application/json") or (media_type.startswith("application/") and media_type.endswith("+json"))
+
+
+def bearer_token(authorization: str) -> str | None:
+    """The credentials of an ``Authorization: Bearer <token>`` header; the scheme is case-insensitive (RFC 7235)."""
+    scheme, _, credentials = authorization.strip().partition(" ")
+    return credentials.strip() if scheme.lower() == "bearer" else None
+
+
 def authorized(authorization: str | None, token: str | None) -> bool:
     """Whether an ``Authorization`` header value carries ``token`` (always, when no token is configured).
 
@@ -80,7 +97,8 @@ def authorized(authorization: str | None, token: str | None) -> bool:
     """
     if not token:
         return True
-    return hmac.compare_digest((authorization or "").encode(), f"Bearer {token}".encode())
+    given = bearer_token(authorization or "") or ""
+    return hmac.compare_digest(given.encode(), token.encode())
 
 
 def token_required(reason: str) -> JSONResponse:
@@ -90,7 +108,7 @@ def token_required(reason: str) -> JSONResponse:
 
 
 class GuardMiddleware:
-    """Refuse bodies over ``max_body_bytes`` (413) and unauthenticated writes (401)."""
+    """Refuse unauthenticated writes (401), bodies over ``max_body_bytes`` (413) and JSON nested too deep (422)."""
 
     def __init__(self, app, *, max_body_bytes: int, token: str | None):
         self.app = app
@@ -124,6 +142,18 @@ class GuardMiddleware:
                 started = True
             await send(message)
 
+        if scope["method"] in WRITE_METHODS and is_json_media_type(headers.get("content-type")):
+            # JSON bodies are read whole here (the limit above bounds them) so that their depth is
+            # checked before any parser, FastAPI's included, recurses into them.
+            try:
+                body = await _read_body(limited_receive)
+            except _BodyTooLarge:
+                return await self._too_large(scope, receive, send)
+            try:
+                check_json_depth(body, "body")
+            except InvalidInput as error:
+                return await error_response(422, "invalid_input", str(error), error.field)(scope, receive, send)
+            limited_receive = _replay(body, receive)
         try:
             await self.app(scope, limited_receive, tracking_send)
         except _BodyTooLarge:
@@ -135,8 +165,32 @@ class GuardMiddleware:
         await response(scope, receive, send)
 
 
+async def _read_body(receive) -> bytes:
+    chunks: list[bytes] = []
+    while True:
+        message = await receive()
+        if message["type"] != "http.request":  # the client went away: nothing to answer
+            break
+        chunks.append(message.get("body", b""))
+        if not message.get("more_body", False):
+            break
+    return b"".join(chunks)
+
+
+def _replay(body: bytes, receive):
+    """A ``receive`` that hands the app the body read already, then waits as the server's would."""
+    pending = True
+
+    async def replay():
+        nonlocal pending
+        if pending:
+            pending = False
+            return {"type": "http.request", "body": body, "more_body": False}
+        return await receive()
+
+    return replay
+
+
 def parse_json_body(raw: bytes, field: str = "body"):
-    try:
-        return json.loads(raw)
-    except (ValueError, UnicodeDecodeError) as error:
-        raise ServiceError(f"not valid JSON: {error}", field, "invalid_input") from None
+    """The decoded JSON document of a body or an uploaded file; :class:`InvalidInput` naming ``field``."""
+    return decode_json(raw, field)

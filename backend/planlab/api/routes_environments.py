@@ -8,7 +8,7 @@ from fastapi.concurrency import run_in_threadpool
 from ..service import Service
 from ..service.errors import ServiceError
 from .deps import COMMON, WRITES, errors, service_of
-from .errors import parse_json_body
+from .errors import UnsupportedMediaType, is_json_media_type, parse_json_body
 from .schemas import EnvironmentPage, StoredEnvironment
 
 router = APIRouter(prefix="/environments", tags=["environments"], responses=COMMON)
@@ -30,7 +30,7 @@ ENVIRONMENT_BODY = {
 
 async def _environment_document(request: Request):
     content_type = request.headers.get("content-type", "")
-    if content_type.startswith("multipart/form-data"):
+    if content_type.lower().startswith("multipart/form-data"):
         form = await request.form()
         upload = form.get("file")
         if upload is None or isinstance(upload, str):
@@ -40,6 +40,9 @@ async def _environment_document(request: Request):
         if not name.endswith(UPLOAD_SUFFIXES):
             raise ServiceError("upload a .json or .geojson file", "file", "invalid_input")
         return parse_json_body(await upload.read(), "file")
+    if not is_json_media_type(content_type):
+        raise UnsupportedMediaType(f"send the environment as application/json or as a multipart/form-data file, "
+                                   f"not {content_type.split(';')[0].strip()}", "Content-Type")
     return parse_json_body(await request.body())
 
 
@@ -76,7 +79,7 @@ def _revision(if_match: str | None) -> int | None:
 
 
 @router.put("/{env_id}", response_model=StoredEnvironment, openapi_extra=ENVIRONMENT_BODY,
-            responses=WRITES | errors(404, 409))
+            responses=WRITES | errors(404, 409, 415))
 async def replace_environment(env_id: str, request: Request, response: Response,
                               if_match: str | None = Header(None, description="revision the edit is based on"),
                               service: Service = Depends(service_of)):

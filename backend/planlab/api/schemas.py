@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
-FiniteFloat = Field(allow_inf_nan=False)
+from ..core.environment import FiniteFloat
+
+#: An integer of a request body: strict, so that ``true`` is refused rather than read as 1.
+StrictInt = Annotated[int, Field(strict=True)]
 
 
 class ErrorDetail(BaseModel):
@@ -76,13 +79,13 @@ class _Strict(BaseModel):
 
 
 class GridRequest(_Strict):
-    resolution: float | None = Field(default=None, gt=0, allow_inf_nan=False, description="world units per cell")
-    theta_steps: int | None = Field(default=None, ge=1, le=3600, description="θ-layers over 360°")
+    resolution: FiniteFloat | None = Field(default=None, gt=0, description="world units per cell")
+    theta_steps: StrictInt | None = Field(default=None, ge=1, le=3600, description="θ-layers over 360°")
 
 
 class Query(_Strict):
-    start: list[float] = Field(min_length=2, max_length=3, description="[x, y, theta_deg]")
-    goal: list[float] = Field(min_length=2, max_length=3, description="[x, y, theta_deg]")
+    start: list[FiniteFloat] = Field(min_length=2, max_length=3, description="[x, y, theta_deg]")
+    goal: list[FiniteFloat] = Field(min_length=2, max_length=3, description="[x, y, theta_deg]")
 
 
 class PlanRequest(_Strict):
@@ -101,7 +104,7 @@ MAX_PLAN_WAIT_MS = 10_000
 
 
 class PlanNowRequest(PlanRequest):
-    wait_ms: int = Field(default=DEFAULT_PLAN_WAIT_MS, ge=0, le=MAX_PLAN_WAIT_MS,
+    wait_ms: StrictInt = Field(default=DEFAULT_PLAN_WAIT_MS, ge=0, le=MAX_PLAN_WAIT_MS,
                          description="answer 200 with the result if the job ends within this many ms, else 202 with the job")
 
 
@@ -117,10 +120,10 @@ class CSpaceBuildRequest(_Strict):
 
 class BenchmarkRequest(_Strict):
     environment_ids: list[str] | None = Field(default=None, max_length=100, description="default: every stored one")
-    queries: int = Field(default=10, ge=1, le=1000)
-    seed: int = Field(default=0, ge=0, le=2**31 - 1)
-    resolutions: list[float] | None = Field(default=None, min_length=1, max_length=4)
-    theta_steps: int = Field(default=72, ge=1, le=3600)
+    queries: StrictInt = Field(default=10, ge=1, le=1000)
+    seed: StrictInt = Field(default=0, ge=0, le=2**31 - 1)
+    resolutions: list[FiniteFloat] | None = Field(default=None, min_length=1, max_length=4)
+    theta_steps: StrictInt = Field(default=72, ge=1, le=3600)
 
 
 class CSpaceGrid(BaseModel):

@@ -8,11 +8,15 @@ Two steps turn untrusted JSON into an :class:`Environment`:
 
 1. pydantic checks the types (finite numbers, lists of pairs, robot kind);
 2. :func:`check_environment` checks the geometry (polygons with at least three
-   distinct vertices that do not cross themselves, bounds of positive area, a start
+   distinct vertices that do not cross themselves and meet the bounds, bounds of positive area, a start
    and goal inside the bounds and free of every obstacle).
 
 Both raise :class:`~planlab.core.errors.InvalidInput` naming the field, e.g.
-``obstacles[3] (id "pillar"): self-intersecting polygon``.
+``obstacles[3] (id "pillar"): self-intersecting polygon``.  A GeoJSON FeatureCollection
+goes through pydantic models of its own (:class:`GeoJSONFeatureCollection`) first, so its
+errors name the place in the collection (``features[2].geometry.coordinates[0][1]``).
+Raw JSON goes through :func:`decode_json`, which refuses documents nested deeper than
+:data:`MAX_JSON_DEPTH` before the parser sees them.
 
 >>> env = parse_environment({"name": "tiny", "bounds": [0, 0, 10, 10],
 ...     "obstacles": [{"id": "box", "polygon": [[4, 4], [6, 4], [6, 6], [4, 6]]}],
@@ -25,22 +29,34 @@ from __future__ import annotations
 
 import json
 import math
+import re
 from pathlib import Path
 from typing import Annotated, Any, Literal, Union
 
+import numpy as np
 import shapely
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, ValidationError, field_validator
+from pydantic_core import PydanticCustomError
 from shapely.geometry import Polygon as ShapelyPolygon
 from shapely.validation import explain_validity
 
 from .errors import InvalidInput, TooLarge
 from .geometry import body_at, clean_ring, obstacle_geometry
 
-FiniteFloat = Annotated[float, Field(allow_inf_nan=False)]
+#: A JSON number: strict, so that ``true`` and ``"1.5"`` are refused rather than read as 1.0 and 1.5.
+FiniteFloat = Annotated[float, Field(strict=True, allow_inf_nan=False)]
 Point2 = tuple[FiniteFloat, FiniteFloat]
 
 #: Default upper bound on the number of obstacle and footprint vertices of one environment.
 MAX_VERTICES = 10_000
+#: Longest name, units or obstacle id (characters): they are shown in lists and messages.
+MAX_NAME_LENGTH = 200
+#: Longest description (characters).
+MAX_DESCRIPTION_LENGTH = 10_000
+#: Deepest nesting of arrays and objects in a JSON document (an environment needs 4, GeoJSON 7).
+MAX_JSON_DEPTH = 64
+
+Name = Annotated[str, Field(max_length=MAX_NAME_LENGTH)]
 
 
 class _Model(BaseModel):
@@ -50,7 +66,7 @@ class _Model(BaseModel):
 class Obstacle(_Model):
     """A polygon obstacle, convex or not, in either winding."""
 
-    id: str | None = None
+    id: Name | None = None
     polygon: list[Point2] = Field(min_length=1)
 
 
@@ -81,15 +97,15 @@ class GridSpec(_Model):
     """The discretisation of the C-space: world units per cell and θ-layers over 360°."""
 
     resolution: FiniteFloat = Field(gt=0.0)
-    theta_steps: int = Field(default=72, ge=1, le=3600)
+    theta_steps: int = Field(default=72, ge=1, le=3600, strict=True)
 
 
 class Environment(_Model):
     """Bounds + obstacles + robot + default start/goal (``[x, y, theta_deg]``)."""
 
-    name: str = "unnamed"
-    description: str | None = None
-    units: str = "m"
+    name: Name = "unnamed"
+    description: Annotated[str, Field(max_length=MAX_DESCRIPTION_LENGTH)] | None = None
+    units: Name = "m"
     bounds: tuple[FiniteFloat, FiniteFloat, FiniteFloat, FiniteFloat]
     obstacles: list[Obstacle] = Field(default_factory=list)
     robot: Robot = Field(default_factory=PointRobot)
@@ -114,23 +130,78 @@ class Environment(_Model):
         return self.model_dump(mode="json", exclude_none=True)
 
 
+# --------------------------------------------------------------------------- JSON text
+
+#: A JSON string, or an unterminated one running to the end: one match from each quote, never a retry.
+_JSON_STRING = re.compile(r'"(?:[^"\\]|\\.)*(?:"|\\?\Z)', re.DOTALL)
+_NOT_BRACKETS = bytes(b for b in range(256) if b not in b"[]{}")
+
+
+def json_depth(text: bytes | str) -> int:
+    """How deeply arrays and objects nest in JSON ``text`` (0 for a scalar), without parsing it.
+
+    Brackets inside strings do not count.  Linear in the length of the text and exact for
+    every prefix the parser would accept, so it bounds the parser's recursion.
+
+    >>> json_depth('{"a": [[1, "]]]"], {}]}')
+    3
+    """
+    if isinstance(text, bytes):
+        text = text.decode(json.detect_encoding(text), "replace")
+    brackets = _JSON_STRING.sub("", text).encode("utf-8", "replace").translate(None, _NOT_BRACKETS)
+    if not brackets:
+        return 0
+    # "[" and "{" are 0x5B and 0x7B, "]" and "}" 0x5D and 0x7D: bit 2 (value 4) tells a closer.
+    steps = 1 - ((np.frombuffer(brackets, dtype=np.uint8) & 4) >> 1).astype(np.int32)
+    return int(np.cumsum(steps).max())
+
+
+def check_json_depth(text: bytes | str, field: str = "body") -> None:
+    """Refuse JSON ``text`` nested deeper than :data:`MAX_JSON_DEPTH` (:class:`InvalidInput` naming ``field``)."""
+    depth = json_depth(text)
+    if depth > MAX_JSON_DEPTH:
+        raise InvalidInput(field, f"JSON nested {depth} deep, over the limit of {MAX_JSON_DEPTH}")
+
+
+def decode_json(raw: bytes | str, field: str = "body") -> Any:
+    """Parse JSON text; refuse invalid text and nesting deeper than :data:`MAX_JSON_DEPTH`.
+
+    Raises :class:`InvalidInput` naming ``field``; the depth is checked before parsing, so
+    no document makes the parser recurse without bound.
+    """
+    try:
+        text = raw if isinstance(raw, str) else raw.decode(json.detect_encoding(raw), "surrogatepass")
+    except UnicodeDecodeError as error:
+        raise InvalidInput(field, f"not valid JSON ({error})") from None
+    check_json_depth(text, field)
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError as error:
+        raise InvalidInput(field, f"not valid JSON (line {error.lineno}, column {error.colno}: {error.msg})") from None
+
+
 # --------------------------------------------------------------------------- parsing
+
+#: pydantic names the tag of a discriminated union in an error's location; a reader needs only the field.
+_UNION_TAGS = {"robot": {"point", "polygon"}, "geometry": {"Polygon", "MultiPolygon"}}
 
 
 def _pydantic_location(data: Any, loc: tuple) -> str:
     """``('obstacles', 3, 'polygon', 1)`` -> ``obstacles[3] (id "pillar").polygon[1]``."""
     text = ""
     node = data
+    key = None
     for part in loc:
         if isinstance(part, int):
             text += f"[{part}]"
             if text.startswith("obstacles[") and text.count("[") == 1 and isinstance(node, list):
                 if 0 <= part < len(node) and isinstance(node[part], dict) and node[part].get("id"):
                     text += f' (id "{node[part]["id"]}")'
-        elif part in ("point", "polygon") and text == "robot":
-            continue  # the discriminated union's tag adds nothing for a reader
+        elif part in _UNION_TAGS.get(key, ()):
+            continue
         else:
             text += ("." if text else "") + str(part)
+        key = part
         node = node[part] if isinstance(node, (dict, list)) and _has(node, part) else None
     return text
 
@@ -141,12 +212,41 @@ def _has(node: Any, key: Any) -> bool:
     return isinstance(key, int) and 0 <= key < len(node)
 
 
-def _first_error(data: Any, error: ValidationError) -> InvalidInput:
+#: What each nesting level of a geometry's ``coordinates`` holds, for messages.
+_COORDINATE_LEVELS = {
+    "Polygon": ("a list of linear rings", "a linear ring (a list of [x, y] positions)", "a position [x, y]", "a number"),
+    "MultiPolygon": ("a list of polygons", "a polygon (a list of linear rings)",
+                     "a linear ring (a list of [x, y] positions)", "a position [x, y]", "a number"),
+}
+
+
+def _json_kind(value: Any) -> str:
+    if isinstance(value, bool) or value is None:
+        return json.dumps(value)
+    if isinstance(value, (int, float)):
+        return "a number"
+    return {str: "a string", list: "a list", dict: "an object"}.get(type(value), type(value).__name__)
+
+
+def _message(detail: dict) -> str:
+    kind, loc, value = detail["type"], tuple(detail["loc"]), detail.get("input")
+    if kind == "finite_number":
+        return "non-finite number (NaN or infinity)"
+    if kind in ("list_type", "float_type") and "coordinates" in loc:
+        at = loc.index("coordinates")
+        levels = _COORDINATE_LEVELS.get(loc[at - 1], ())
+        if len(loc) - at - 1 < len(levels):
+            return f"expected {levels[len(loc) - at - 1]}, got {_json_kind(value)}"
+    if kind in ("float_type", "int_type"):
+        return f"expected {'a number' if kind == 'float_type' else 'an integer'}, got {_json_kind(value)}"
+    return detail["msg"]
+
+
+def _first_error(data: Any, error: ValidationError, prefix: str = "") -> InvalidInput:
     detail = error.errors(include_url=False)[0]
-    message = detail["msg"]
-    if detail["type"] in ("finite_number",):
-        message = "non-finite number (NaN or infinity)"
-    return InvalidInput(_pydantic_location(data, tuple(detail["loc"])) or "environment", message)
+    location = _pydantic_location(data, tuple(detail["loc"]))
+    field = ".".join(part for part in (prefix, location) if part) or "environment"
+    return InvalidInput(field, _message(detail))
 
 
 def parse_environment(data: Any, *, max_vertices: int = MAX_VERTICES) -> Environment:
@@ -156,12 +256,15 @@ def parse_environment(data: Any, *, max_vertices: int = MAX_VERTICES) -> Environ
     """
     if not isinstance(data, dict):
         raise InvalidInput("environment", "expected a JSON object")
-    data = _from_geojson(data)
+    data, origin = _from_geojson(data)
     try:
-        env = Environment.model_validate(data)
-    except ValidationError as error:
-        raise _first_error(data, error) from None
-    check_environment(env, max_vertices=max_vertices)
+        try:
+            env = Environment.model_validate(data)
+        except ValidationError as error:
+            raise _first_error(data, error) from None
+        check_environment(env, max_vertices=max_vertices)
+    except InvalidInput as error:
+        raise origin.locate(error) from None
     return env
 
 
@@ -172,17 +275,123 @@ def load_environment(path: str | Path, *, max_vertices: int = MAX_VERTICES) -> E
         text = path.read_text(encoding="utf-8")
     except OSError as error:
         raise InvalidInput("file", f"cannot read {path}: {error.strerror or error}") from None
-    try:
-        data = json.loads(text)
-    except json.JSONDecodeError as error:
-        raise InvalidInput("file", f"not valid JSON (line {error.lineno}, column {error.colno}: {error.msg})") from None
-    return parse_environment(data, max_vertices=max_vertices)
+    return parse_environment(decode_json(text, "file"), max_vertices=max_vertices)
 
 
 # --------------------------------------------------------------------------- GeoJSON
 
 
-def _from_geojson(data: dict) -> dict:
+class _GeoJSON(BaseModel):
+    # RFC 7946 §6.1: a GeoJSON object may carry foreign members; they are ignored.
+    model_config = ConfigDict(extra="ignore")
+
+
+def _feature_id(value: Any) -> str:
+    if isinstance(value, str):
+        return value
+    if isinstance(value, (int, float)) and not isinstance(value, bool):
+        return str(value)
+    raise PydanticCustomError("feature_id", "expected a string or a number, got {kind}", {"kind": _json_kind(value)})
+
+
+#: RFC 7946 §3.2: a feature's id is a string or a number; planlab keeps it as a string.
+FeatureId = Annotated[str, BeforeValidator(_feature_id)]
+#: x, y and, ignored, an altitude.
+Position = Annotated[list[FiniteFloat], Field(min_length=2)]
+LinearRing = Annotated[list[Position], Field(min_length=1)]
+PolygonRings = Annotated[list[LinearRing], Field(min_length=1)]
+
+
+class GeoJSONPolygon(_GeoJSON):
+    type: Literal["Polygon"]
+    coordinates: PolygonRings
+
+
+class GeoJSONMultiPolygon(_GeoJSON):
+    type: Literal["MultiPolygon"]
+    coordinates: list[PolygonRings]
+
+
+class GeoJSONProperties(_GeoJSON):
+    """The members planlab reads: a feature's ``id`` (when the feature has none) and a collection's ``name``."""
+
+    id: FeatureId | None = None
+    name: str | None = None
+
+
+class GeoJSONFeature(_GeoJSON):
+    type: Literal["Feature"] = "Feature"
+    id: FeatureId | None = None
+    properties: GeoJSONProperties | None = None
+    geometry: Annotated[Union[GeoJSONPolygon, GeoJSONMultiPolygon], Field(discriminator="type")]
+
+    def obstacle_id(self) -> str | None:
+        return self.id if self.id is not None else (self.properties.id if self.properties else None)
+
+
+class GeoJSONFeatureCollection(_GeoJSON):
+    """A FeatureCollection of Polygons and MultiPolygons, each solid part an obstacle.
+
+    ``planlab`` is the foreign member that carries the rest of an environment (``bounds``,
+    ``robot``, ``start``, ``goal``, ``name`` ...); the environment model checks its fields.
+    """
+
+    type: Literal["FeatureCollection"]
+    features: list[GeoJSONFeature]
+    properties: GeoJSONProperties | None = None
+    planlab: dict[str, Any] | None = None
+
+    def obstacles(self, field: str) -> tuple[list[dict], list[str]]:
+        """The obstacles of the collection, and where each comes from (``features[2]``) for messages."""
+        obstacles: list[dict] = []
+        sources: list[str] = []
+        for index, feature in enumerate(self.features):
+            where = f"{field}[{index}]"
+            geometry = feature.geometry
+            single = geometry.type == "Polygon"
+            parts = [geometry.coordinates] if single else geometry.coordinates
+            base_id = feature.obstacle_id()
+            for part, rings in enumerate(parts):
+                part_where = where if single else f"{where}.geometry.coordinates[{part}]"
+                if len(rings) > 1:
+                    hole = f"{where}.geometry.coordinates" + ("[1]" if single else f"[{part}][1]")
+                    raise InvalidInput(hole, "polygons with holes are not supported; give each solid part as a polygon")
+                obstacle_id = base_id if base_id is None or single or len(parts) == 1 else f"{base_id}-{part}"
+                obstacles.append({"id": obstacle_id, "polygon": [position[:2] for position in rings[0]]})
+                sources.append(part_where)
+        return obstacles, sources
+
+
+_OBSTACLE_FIELD = re.compile(r"obstacles\[(\d+)\]")
+_FIELD_HEAD = re.compile(r"[A-Za-z_]*")
+
+
+class _Origin:
+    """Where the fields of an environment built from GeoJSON are in the document, to name them in errors."""
+
+    def __init__(self, fields: dict[str, str] | None = None, obstacles: list[str] | None = None):
+        self.fields = fields or {}
+        self.obstacles = obstacles or []
+
+    def locate(self, error: InvalidInput) -> InvalidInput:
+        field = error.field
+        obstacle = _OBSTACLE_FIELD.match(field)
+        if obstacle and int(obstacle[1]) < len(self.obstacles):
+            field = self.obstacles[int(obstacle[1])] + field[obstacle.end():]
+        else:
+            head = _FIELD_HEAD.match(field)[0]
+            field = self.fields.get(head, head) + field[len(head):]
+        return error if field == error.field else type(error)(field, error.reason)
+
+
+def _validate_geojson(collection: dict, field: str) -> GeoJSONFeatureCollection:
+    try:
+        return GeoJSONFeatureCollection.model_validate(collection)
+    except ValidationError as error:
+        raise _first_error(collection, error, field) from None
+
+
+def _from_geojson(data: dict) -> tuple[dict, _Origin]:
     """Accept a GeoJSON FeatureCollection of Polygons, bare or as the ``obstacles`` field.
 
     A bare collection may carry the rest of the environment in a foreign member
@@ -190,59 +399,29 @@ def _from_geojson(data: dict) -> dict:
     are the obstacles' bounding box grown by 5 % and the robot is a point.
     """
     if data.get("type") == "FeatureCollection":
-        extra = dict(data.get("planlab") or {})
-        obstacles = _geojson_obstacles(data, "features")
+        collection = _validate_geojson(data, "")
+        extra = dict(collection.planlab or {})
+        if "obstacles" in extra:
+            raise InvalidInput("planlab.obstacles", "the obstacles of a FeatureCollection are its features")
+        obstacles, sources = collection.obstacles("features")
+        fields = {key: f"planlab.{key}" for key in extra} | {"obstacles": "features"}
         if "bounds" not in extra:
             if not obstacles:
                 raise InvalidInput("features", "a FeatureCollection without obstacles needs planlab.bounds")
-            xs = [p[0] for o in obstacles for p in o["polygon"] if _is_number(p[0])]
-            ys = [p[1] for o in obstacles for p in o["polygon"] if _is_number(p[1])]
-            if not xs or not ys:
-                raise InvalidInput("features", "no finite coordinates")
+            xs = [p[0] for o in obstacles for p in o["polygon"]]
+            ys = [p[1] for o in obstacles for p in o["polygon"]]
             pad = 0.05 * max(max(xs) - min(xs), max(ys) - min(ys), 1e-9)
             extra["bounds"] = [min(xs) - pad, min(ys) - pad, max(xs) + pad, max(ys) + pad]
-        extra.setdefault("name", (data.get("properties") or {}).get("name", "imported"))
-        return {**extra, "obstacles": obstacles}
-    obstacles = data.get("obstacles")
-    if isinstance(obstacles, dict) and obstacles.get("type") == "FeatureCollection":
-        return {**data, "obstacles": _geojson_obstacles(obstacles, "obstacles.features")}
-    return data
-
-
-def _is_number(value: Any) -> bool:
-    return isinstance(value, (int, float)) and not isinstance(value, bool)
-
-
-def _geojson_obstacles(collection: dict, field: str) -> list[dict]:
-    features = collection.get("features")
-    if not isinstance(features, list):
-        raise InvalidInput(field, "expected a list of GeoJSON features")
-    obstacles: list[dict] = []
-    for index, feature in enumerate(features):
-        where = f"{field}[{index}]"
-        geometry = feature.get("geometry") if isinstance(feature, dict) else None
-        if not isinstance(geometry, dict):
-            raise InvalidInput(where, "feature without a geometry")
-        props = feature.get("properties") or {}
-        base_id = feature.get("id", props.get("id"))
-        kind = geometry.get("type")
-        if kind == "Polygon":
-            polygons = [geometry.get("coordinates")]
-        elif kind == "MultiPolygon":
-            polygons = geometry.get("coordinates") or []
-        else:
-            raise InvalidInput(where, f"geometry type {kind!r} is not a Polygon")
-        for part, rings in enumerate(polygons):
-            if not isinstance(rings, list) or not rings:
-                raise InvalidInput(where, "polygon without coordinates")
-            if len(rings) > 1:
-                raise InvalidInput(where, "polygons with holes are not supported; give each solid part as a polygon")
-            ring = rings[0]
-            obstacle_id = None if base_id is None else str(base_id)
-            if obstacle_id is not None and len(polygons) > 1:
-                obstacle_id = f"{obstacle_id}-{part}"
-            obstacles.append({"id": obstacle_id, "polygon": [p[:2] if isinstance(p, list) else p for p in ring]})
-    return obstacles
+        if "name" not in extra:
+            name = collection.properties.name if collection.properties else None
+            extra["name"] = "imported" if name is None else name
+            fields["name"] = "properties.name"
+        return {**extra, "obstacles": obstacles}, _Origin(fields, sources)
+    embedded = data.get("obstacles")
+    if isinstance(embedded, dict) and embedded.get("type") == "FeatureCollection":
+        obstacles, sources = _validate_geojson(embedded, "obstacles").obstacles("obstacles.features")
+        return {**data, "obstacles": obstacles}, _Origin(obstacles=sources)
+    return data, _Origin()
 
 
 # --------------------------------------------------------------------------- geometry checks
@@ -288,6 +467,9 @@ def check_environment(env: Environment, *, max_vertices: int = MAX_VERTICES) -> 
             raise InvalidInput("robot.footprint", problem)
     obstacles = obstacle_geometry(env)
     bounds_box = shapely.box(x0, y0, x1, y1)
+    for index, geometry in enumerate(obstacles):
+        if not geometry.intersects(bounds_box):  # a typo in a coordinate or in the bounds, most likely
+            raise InvalidInput(env.label(index), f"lies entirely outside the bounds [{x0:g}, {y0:g}, {x1:g}, {y1:g}]")
     for field in ("start", "goal"):
         configuration = getattr(env, field)
         if configuration is not None:
