@@ -1,9 +1,11 @@
-"""Faults and limits on servers of their own: dead workers, crashes, time limits, 401/429/503."""
+"""Limits on servers of their own: time limits, 401/429/503, a graceful restart.
+
+Process faults (a worker or the API killed, disk full, the Dask scheduler killed) are in
+tests/faults/test_processes.py, database faults in tests/faults/test_database.py.
+"""
 
 from __future__ import annotations
 
-import os
-import signal
 import time
 
 import httpx
@@ -17,39 +19,6 @@ def _wait_running(client, job_id: str, timeout: float = 60.0) -> None:
     while client.job(job_id)["status"] == "queued":
         assert time.monotonic() < deadline, "job never started"
         time.sleep(0.05)
-
-
-def test_killed_worker_fails_its_job_with_a_reason_and_the_next_job_succeeds(make_server):
-    server = make_server().start()
-    with server.client() as client:
-        job = client.submit(**slow_job(queries=200))
-        _wait_running(client, job["id"])
-        for pid in server.worker_pids():
-            os.kill(pid, signal.SIGKILL)
-        final = client.wait(job["id"], timeout=60)
-        assert final["status"] == "failed"
-        assert final["error"]["code"] == "worker_died" and "signal 9" in final["error"]["message"]
-        assert client.healthz()["status"] == "ok"
-        after = client.wait(client.submit(planners=["rg"], environment=small_env(), grid=SMALL_GRID)["id"], timeout=120)
-        assert after["status"] == "succeeded"
-        assert len(server.worker_pids()) == 2
-
-
-def test_crash_with_jobs_queued_and_running_loses_nothing(make_server):
-    server = make_server(PLANLAB_WORKERS="1").start()
-    with server.client() as client:
-        running = client.submit(**slow_job(queries=6))
-        queued = [client.submit(planners=["rg"], environment=small_env(), grid=SMALL_GRID) for _ in range(3)]
-        _wait_running(client, running["id"])
-        assert client.job(queued[-1]["id"])["status"] == "queued"
-    server.kill()
-    server.start()
-    with server.client() as client:
-        ids = [running["id"], *(job["id"] for job in queued)]
-        finals = [client.wait(job_id, timeout=180) for job_id in ids]
-        assert [job["status"] for job in finals] == ["succeeded"] * 4
-        assert len(client.result(running["id"])["results"]) == 6 * 7
-        assert sorted(job["id"] for job in client.jobs()) == sorted(ids)  # nothing lost, nothing doubled
 
 
 def test_job_over_its_time_limit_is_stopped(make_server):

@@ -4,7 +4,9 @@ The key is :func:`planlab.core.cspace.content_key` (geometry, robot, grid, mode)
 an edit that changes nothing the C-space depends on still hits.  A voxel's bits use
 four bits (blocked, +x, +y, +θ edges), so two voxels share a byte; the bytes are then
 zlib-compressed.  Files are written to a temporary name and renamed, so readers never
-see half a file and concurrent writers of the same key are harmless.
+see half a file and concurrent writers of the same key are harmless.  A write that
+fails (disk full, a quota, ``RLIMIT_FSIZE``) is logged and skipped: the C-space serves
+the job from memory and the next one builds it again.
 
 A small in-memory LRU keeps the last few C-spaces of this process (workers serve many
 jobs on the same map).
@@ -24,6 +26,7 @@ from __future__ import annotations
 
 import fcntl
 import json
+import logging
 import os
 import tempfile
 import threading
@@ -39,6 +42,7 @@ from ..core.cspace import CSpace, CSpaceMode
 from ..core.environment import Environment
 from ..core.grid import Grid
 
+log = logging.getLogger("planlab.service")
 MAGIC = b"PLANLAB-CSPACE-1\n"
 SUFFIX = ".cspace"
 #: The budget in bytes of a cache directory, written there by its owner (the API's service).
@@ -119,8 +123,12 @@ class CSpaceCache:
         path = self.path(key)
         if path is None or path.exists():
             return
-        path.parent.mkdir(parents=True, exist_ok=True)
-        _write_atomically(path, blob)
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            _write_atomically(path, blob)
+        except OSError as error:  # disk full, a quota, RLIMIT_FSIZE: the job goes on, uncached
+            log.warning("C-space %s not cached: %s", key, error)
+            return
         budget = self.max_bytes
         if budget is not None:
             self._evict_beyond(budget, keep=key)

@@ -6,12 +6,18 @@ read ``PLANLAB_DATA_DIR`` (share it as a volume), otherwise they keep C-spaces i
 memory only.  Dask cannot interrupt a running task: cancelling drops the job's
 futures and its late results are ignored.  A worker that dies is Dask's to handle: it
 reruns the task elsewhere and, after repeated deaths, the job fails with the reason.
+A scheduler that goes away takes every task with it: the client cancels their futures,
+so the jobs in flight fail with ``executor_unavailable``; ``status`` reports no workers
+while the client is not connected, and a watcher thread connects a new client once a
+scheduler answers at the address again (the Dask client gives up on its own after
+``connect_timeout``).
 """
 
 from __future__ import annotations
 
 import logging
 import threading
+import time
 
 from . import Events, Task
 
@@ -27,6 +33,8 @@ def run_remote(name: str, payload: dict) -> dict:
 
 #: Dask's priority for tasks a request waits for (higher runs first).
 URGENT_PRIORITY = 10
+#: How often the watcher looks at the client's connection (and tries a closed one again).
+RECONNECT_INTERVAL_S = 1.0
 
 
 class DaskExecutor:
@@ -39,12 +47,34 @@ class DaskExecutor:
         self._events: Events | None = None
         self._futures: dict[str, list] = {}
         self._lock = threading.Lock()
+        self._stopping = threading.Event()
 
     def start(self, events: Events) -> None:
+        self._events = events
+        self._client = self._connect()
+        threading.Thread(target=self._watch_connection, name="planlab-dask-watch", daemon=True).start()
+
+    def _connect(self):
         from distributed import Client
 
-        self._events = events
-        self._client = Client(self.address, timeout=self.connect_timeout, set_as_default=False)
+        return Client(self.address, timeout=self.connect_timeout, set_as_default=False)
+
+    def _watch_connection(self) -> None:
+        """Replace a client that gave up on its scheduler with a new one once a scheduler answers."""
+        while not self._stopping.wait(RECONNECT_INTERVAL_S):
+            client = self._client
+            if client is None or client.status != "closed":
+                continue
+            try:
+                fresh = self._connect()
+            except Exception as error:  # no scheduler yet: try again later
+                log.debug("Dask scheduler at %s still unreachable: %s", self.address, error)
+                continue
+            if self._stopping.is_set():
+                fresh.close()
+                return
+            self._client = fresh
+            log.warning("reconnected to the Dask scheduler at %s", self.address)
 
     def submit(self, job_id: str, tasks: list[Task], urgent: bool = False) -> None:
         futures = [
@@ -64,7 +94,9 @@ class DaskExecutor:
         with self._lock:
             if job_id not in self._futures:
                 return  # cancelled or already failed
-        if future.cancelled():
+        if future.cancelled():  # not by us (cancel() drops the job first): the scheduler lost it
+            self._fail(job_id, "executor_unavailable",
+                       f"the Dask scheduler at {self.address} was lost while this job ran; submit it again")
             return
         try:
             output = future.result()
@@ -96,12 +128,18 @@ class DaskExecutor:
                 log.warning("could not cancel the Dask futures of job %s", job_id)
 
     def status(self) -> dict:
-        info = self._client.scheduler_info(n_workers=-1) if self._client is not None else {"workers": {}}
+        client = self._client
+        if client is None or client.status != "running":  # asking it would wait for a connect timeout
+            state = client.status if client is not None else "not started"
+            return {"kind": self.kind, "address": self.address, "workers": 0, "threads": 0,
+                    "error": f"the Dask scheduler at {self.address} is unreachable (client {state})"}
+        info = client.scheduler_info(n_workers=-1)
         workers = info.get("workers", {})
         return {"kind": self.kind, "address": self.address, "workers": len(workers),
                 "threads": sum(w.get("nthreads", 0) for w in workers.values())}
 
     def shutdown(self) -> None:
+        self._stopping.set()
         if self._client is not None:
             self._client.close()
             self._client = None
