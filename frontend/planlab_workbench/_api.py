@@ -3,6 +3,12 @@
 All tabs share the client (httpx clients are thread-safe). A background thread polls
 ``/healthz``; tabs subscribe to hear when the API goes away ("reconnecting") and comes
 back, so a restart of the API is a pause, not a broken page.
+
+A read of a C-space layer or a wavefront that the API has not cached makes the API build
+it in its worker pool before it answers, which may take as long as a job may run (the
+API's ``PLANLAB_JOB_TIMEOUT_S``, 300 s by default); such reads go through
+:attr:`ApiLink.computing`, whose timeout is that long, so that a slow build is not taken
+for an API that is gone.
 """
 
 from __future__ import annotations
@@ -15,6 +21,9 @@ from planlab.client import ApiError, Client
 #: Seconds between health checks while the API is up, and while it is down.
 POLL_UP_S = 2.0
 POLL_DOWN_S = 0.5
+#: How long an ordinary request, and a read that may build a C-space or a wavefront first, may take.
+REQUEST_TIMEOUT_S = 30.0
+COMPUTING_TIMEOUT_S = 600.0
 
 
 def is_unreachable(error: ApiError) -> bool:
@@ -27,7 +36,9 @@ class ApiLink:
 
     def __init__(self, api_url: str, token: str | None = None):
         self.url = api_url.rstrip("/")
-        self.client = Client(self.url, token=token, timeout=30.0)
+        self.client = Client(self.url, token=token, timeout=REQUEST_TIMEOUT_S)
+        #: For reads that may compute (C-space layers, wavefronts): the API answers when the pool has built them.
+        self.computing = Client(self.url, token=token, timeout=COMPUTING_TIMEOUT_S)
         self._probe = Client(self.url, token=token, timeout=2.0)
         self.up = False
         self._listeners: list[Callable[[bool], None]] = []
@@ -47,6 +58,7 @@ class ApiLink:
         if self._thread is not None:
             self._thread.join(timeout=5)
         self.client.close()
+        self.computing.close()
         self._probe.close()
 
     def subscribe(self, listener: Callable[[bool], None]) -> None:

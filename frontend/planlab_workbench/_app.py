@@ -67,7 +67,16 @@ class Workbench:
     def _connect(self, client: viser.ClientHandle) -> None:
         session = Session(client, self.link)
         with self._lock:
-            self.sessions[client.client_id] = session
+            # viser runs the connect and disconnect callbacks on its thread pool: a tab closed while its session
+            # was being built has been disconnected already (viser drops a client from get_clients() before its
+            # disconnect callbacks run), and its session would never be closed.
+            if self.server is None or client.client_id not in self.server.get_clients():
+                gone = True
+            else:
+                gone = False
+                self.sessions[client.client_id] = session
+        if gone:
+            session.close()
 
     def _disconnect(self, client: viser.ClientHandle) -> None:
         with self._lock:

@@ -20,7 +20,7 @@ import pathlib
 import tempfile
 import threading
 import time
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import CancelledError, ThreadPoolExecutor
 
 import numpy as np
 import plotly.graph_objects as go
@@ -53,6 +53,10 @@ REPLAY_SECONDS = 3.0
 STACK_LAYERS = 18
 #: How long one live re-planning request lets the API hold the answer (``POST /plan``'s ``wait_ms``, its maximum).
 LIVE_WAIT_MS = 10_000
+#: How long a tab waits for its browser to say which ``?env=`` its URL asks for. The browser answers once it has
+#: handled every message sent before the question, which takes seconds in a busy browser (software WebGL,
+#: plotly's script); a tab that closes ends the wait at once.
+URL_ANSWER_TIMEOUT_S = 60.0
 
 
 def _guarded(method):
@@ -121,6 +125,9 @@ class Session:
         self._playing_path = False
         self._replay_stop = threading.Event()
 
+        # The page's ?env= is asked for before the GUI is sent, so that the browser answers before it parses the
+        # GUI; the gallery loads meanwhile (see _load_everything).
+        self._url_env = self._jobs.submit(self._requested_env_id)
         self.handles = PoseHandles(client.scene, self._on_handle)
         self.replanner = Replanner(self._plan_call, self._show_answer, name=f"planlab-tab{client.client_id}-replan")
         self._build_gui()
@@ -289,22 +296,33 @@ class Session:
 
     @_guarded
     def _start(self) -> None:
-        requested = self._requested_env_id()
         if not self.link.up:
-            self._on_api_state(False)
+            self._on_api_state(False)  # the URL's environment opens when the API is back (_recover)
             return
-        self._load_everything(requested)
+        self._load_everything()
 
     def _requested_env_id(self) -> str | None:
-        """The ``?env=<id>`` of the page's URL, read through the browser's localStorage."""
+        """The ``?env=<id>`` of the page's URL, read through the browser's localStorage.
+
+        The key is the tab's own: the tabs of one browser share its localStorage, and two tabs opening at
+        once must not read each other's URL."""
+        key = f"planlab-env-{self.client.client_id}"
         self.client._websock_connection.queue_message(_messages.RunJavascriptMessage(
-            source="localStorage.setItem('viser-user:planlab-env', "
+            source=f"localStorage.setItem('viser-user:{key}', "
                    "new URLSearchParams(window.location.search).get('env') || '');"))
         try:
-            value = self.client.local_storage.get_item("planlab-env", timeout=5.0)
-        except (RuntimeError, TimeoutError):
+            value = self.client.local_storage.get_item(key, timeout=URL_ANSWER_TIMEOUT_S)
+        except (RuntimeError, TimeoutError):  # the tab closed, or a browser that never answers
             return None
+        self.client.local_storage.remove_item(key)
         return value or None
+
+    def _url_env_id(self) -> str | None:
+        """The page's ``?env=`` once the browser has said it (None without one, or when the tab closed)."""
+        try:
+            return self._url_env.result()
+        except CancelledError:
+            return None
 
     def _show_url(self, env_id: str | None) -> None:
         """Put ``?env=<id>`` into the address bar, so that the URL is shareable."""
@@ -316,7 +334,7 @@ class Session:
     def _load_everything(self, env_id: str | None = None) -> None:
         self._load_planners()
         items = self._refresh_gallery()
-        target = env_id or (self.draft.env_id if self.draft else None)
+        target = env_id or (self.draft.env_id if self.draft else None) or self._url_env_id()
         if target:
             try:
                 self.open_environment(target)
@@ -800,7 +818,7 @@ class Session:
 
     def _request_layer(self) -> None:
         """Show layer k: the latest request wins, so dragging the slider never queues a backlog."""
-        if self._syncing:
+        if self._syncing or self.closed:
             return
         with self.lock:
             self.wanted_layer = int(self.gui_layer.value)
@@ -819,12 +837,12 @@ class Session:
         key = (*target, grid["resolution"], grid["theta_steps"], k)
         layer = self.layer_cache.get(key) if show_layer else None
         if show_layer and layer is None:
-            layer = self.api.cspace_layer(target[0], k, **grid)
+            layer = self.link.computing.cspace_layer(target[0], k, **grid)
             self.layer_cache[key] = layer
         wavefront = None
         goal = draft.environment.get("goal")
         if show_wavefront and goal:
-            wavefront = self.api.wavefront_layer(target[0], k, goal=tuple(goal), **grid)
+            wavefront = self.link.computing.wavefront_layer(target[0], k, goal=tuple(goal), **grid)
         with self.lock:
             if self.wanted_layer != k or self.draft is not draft:
                 return  # a newer request superseded this one
@@ -885,7 +903,7 @@ class Session:
             for k in shown:
                 key = (*target, grid["resolution"], steps, k)
                 if key not in self.layer_cache:
-                    self.layer_cache[key] = self.api.cspace_layer(target[0], k, **grid)
+                    self.layer_cache[key] = self.link.computing.cspace_layer(target[0], k, **grid)
                 layers.append(self.layer_cache[key])
                 self.gui_cspace_progress.value = 100.0 * len(layers) / len(shown)
         finally:

@@ -33,8 +33,16 @@ def open_page(browser, url: str):
     return page
 
 
-def session_of(workbench, known: set[int] | None = None, timeout: float = 20.0):
-    """The session of the newest tab (one that is not in ``known``)."""
+#: How long a new tab may take to open its environment: the page loads, viser connects the tab (after the
+#: browser's first camera message), the browser answers which ``?env=`` it asks for, the planners and the
+#: gallery load. Tens of seconds on a loaded machine with software WebGL.
+OPEN_TIMEOUT_S = 90.0
+
+
+def session_of(workbench, known: set[int] | None = None, timeout: float = OPEN_TIMEOUT_S):
+    """The session of the newest tab (one that is not in ``known``: the sessions before the tab was opened,
+    so that neither a tab closed earlier whose session is still being removed nor one not connected yet
+    can be taken for it)."""
     known = known or set()
     return wait_until(lambda: next((s for cid, s in sorted(workbench.sessions.items(), reverse=True)
                                     if cid not in known), None), timeout, message="the tab's session")

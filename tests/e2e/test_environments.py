@@ -14,7 +14,7 @@ from shapely.geometry import Polygon
 
 from planlab.client import ApiError
 
-from ._page import (canvas_png, changed_fraction, choose, click_world, drag, open_page, open_tab, session_of,
+from ._page import (OPEN_TIMEOUT_S, canvas_png, changed_fraction, choose, click_world, drag, open_page, open_tab, session_of,
                     set_text, set_vector, wait_for_camera, url_query, wait_for_layer, wait_until, world_to_screen)
 from .test_workbench import ROOM
 
@@ -40,7 +40,7 @@ def tab(browser, workbench, client):
     start = client.upload_environment({**ROOM, "name": "e2e-envs-start"})
     page = open_page(browser, f"{workbench.url}/?env={start['id']}")
     session = session_of(workbench, known)
-    wait_until(lambda: session.draft is not None and session.draft.env_id == start["id"], 30,
+    wait_until(lambda: session.draft is not None and session.draft.env_id == start["id"], OPEN_TIMEOUT_S,
                message="the start environment to open")
     yield page, session
     page.close()

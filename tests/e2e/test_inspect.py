@@ -20,7 +20,7 @@ import pytest
 from planlab_workbench import Workbench
 from planlab_workbench import _geometry as geo
 
-from ._page import (canvas_box, check_only, canvas_png, changed_fraction, choose, open_page, open_tab, session_of, set_number,
+from ._page import (OPEN_TIMEOUT_S, canvas_box, check_only, canvas_png, changed_fraction, choose, open_page, open_tab, session_of, set_number,
                     set_slider, wait_for_camera, wait_for_layer, wait_until, world_to_screen)
 from .conftest import ApiProcess, free_port
 from .test_workbench import ROOM
@@ -41,7 +41,7 @@ def tab(browser, workbench, inspected):
     known = set(workbench.sessions)
     page = open_page(browser, f"{workbench.url}/?env={inspected['id']}")
     session = session_of(workbench, known)
-    wait_until(lambda: session.draft is not None and session.draft.env_id == inspected["id"], 30,
+    wait_until(lambda: session.draft is not None and session.draft.env_id == inspected["id"], OPEN_TIMEOUT_S,
                message="the environment to open")
     open_tab(page, "C-space")
     wait_for_layer(session)
@@ -124,7 +124,7 @@ def test_a_failed_cspace_build_shows_the_api_error(strict_api, browser, screensh
         page = open_page(browser, f"{bench.url}/?env={env['id']}")
         try:
             session = session_of(bench)
-            wait_until(lambda: session.draft is not None and session.draft.env_id == env["id"], 30,
+            wait_until(lambda: session.draft is not None and session.draft.env_id == env["id"], OPEN_TIMEOUT_S,
                        message="the environment to open")
             open_tab(page, "C-space")
             for label, value in (("Resolution", "0.1"), ("θ steps", "72")):  # 72 x 600 x 1000 voxels

@@ -56,7 +56,9 @@ def test_serve_preloads_environments_and_the_workbench_plans_one(served, browser
         assert "a-away-from-goal" in names
         page.get_by_role("button", name="Open a-away-from-goal").click()
         open_tab(page, "C-space")
-        page.get_by_text(re.compile(r"Layer 0 of \d+")).wait_for(timeout=60_000)
+        # The first layer of a 200 x 200 x 72 grid: the API builds its C-space (worker processes starting, a few
+        # million voxels) before it answers; tens of seconds on a loaded machine.
+        page.get_by_text(re.compile(r"Layer 0 of \d+")).wait_for(timeout=180_000)
         open_tab(page, "Compare")
         page.get_by_label("rg", exact=True).check()
         page.get_by_role("button", name="Plan").click()

@@ -12,8 +12,8 @@ import re
 
 import pytest
 
-from ._page import (check_only, canvas_png, changed_fraction, click_world, open_page, open_tab, session_of, set_slider, url_query,
-                    wait_for_camera, wait_until)
+from ._page import (OPEN_TIMEOUT_S, check_only, canvas_png, changed_fraction, click_world, open_page, open_tab, session_of,
+                    set_slider, url_query, wait_for_camera, wait_until)
 
 pytestmark = pytest.mark.e2e
 
@@ -41,9 +41,11 @@ def room(client):
 
 @pytest.fixture(scope="module")
 def tab(browser, workbench, room):
-    """One page and its server-side session, with the test room open from the gallery."""
+    """One page and its server-side session (the first test opens the test room from the gallery)."""
+    known = set(workbench.sessions)  # the tabs of earlier modules may still be closing
     page = open_page(browser, workbench.url)
-    session = session_of(workbench)
+    session = session_of(workbench, known)
+    wait_until(lambda: session.draft is not None, OPEN_TIMEOUT_S, message="the tab to open an environment")
     yield page, session
     page.close()
 
@@ -53,22 +55,24 @@ def test_open_environment_from_gallery(tab, room, client, screenshots):
     page.get_by_role("button", name="Refresh gallery").click()
     page.get_by_role("button", name="Open e2e-room").click()
     wait_until(lambda: session.draft is not None and session.draft.env_id == room["id"]
-               and session.view.shown["obstacles"] == 2, 20, message="the room to open")
+               and session.view.shown["obstacles"] == 2, 30, message="the room to open")
     wait_until(lambda: f"env={room['id']}" in url_query(page), 10, message="the shareable URL")
     page.get_by_text("e2e-room", exact=True).first.wait_for()
     page.screenshot(path=str(screenshots / "01-gallery.png"))
 
 
-def test_a_shared_url_opens_its_environment_in_an_independent_tab(browser, workbench, room, client):
+def test_a_shared_url_opens_its_environment_in_an_independent_tab(tab, browser, workbench, client):
+    _, first = tab
+    before = first.draft.env_id  # whatever the first tab shows (the room, after the test above)
     other = client.upload_environment({**ROOM, "name": "e2e-other", "obstacles": ROOM["obstacles"][:1]})
     known = set(workbench.sessions)
     page = open_page(browser, f"{workbench.url}/?env={other['id']}")
     try:
         session = session_of(workbench, known)
         wait_until(lambda: session.draft is not None and session.draft.env_id == other["id"]
-                   and session.view.shown["obstacles"] == 1, 20, message="the shared environment to open")
-        first = workbench.sessions[min(known)]
-        assert first.draft.env_id == room["id"]  # the first tab is untouched
+                   and session.view.shown["obstacles"] == 1, OPEN_TIMEOUT_S, message="the shared environment to open")
+        wait_until(lambda: f"env={other['id']}" in url_query(page), 30, message="the shared URL kept")
+        assert first.draft.env_id == before  # the first tab is untouched
     finally:
         page.close()
 
