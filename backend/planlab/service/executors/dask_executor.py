@@ -46,6 +46,7 @@ class DaskExecutor:
         self._client = None
         self._events: Events | None = None
         self._futures: dict[str, list] = {}
+        self._remaining: dict[str, set[int]] = {}  # task indices of each job not reported yet
         self._lock = threading.Lock()
         self._stopping = threading.Event()
 
@@ -84,6 +85,7 @@ class DaskExecutor:
         ]
         with self._lock:
             self._futures[job_id] = futures
+            self._remaining[job_id] = set(range(len(futures)))
         self._events.started(job_id)
         for index, future in enumerate(futures):
             future.add_done_callback(lambda done, index=index: self._finished(job_id, index, done))
@@ -108,10 +110,15 @@ class DaskExecutor:
             code = "worker_died" if type(error).__name__ == "KilledWorker" else "task_failed"
             self._fail(job_id, code, f"{type(error).__name__}: {error}")
         else:
+            # Forget the job once every task has been *reported*: asking whether all futures are
+            # done dropped it while later callbacks were still to come, when tasks ended together.
             with self._lock:
-                futures = self._futures.get(job_id)
-                if futures is not None and all(f.done() for f in futures):
-                    del self._futures[job_id]
+                remaining = self._remaining.get(job_id)
+                if remaining is None:
+                    return
+                remaining.discard(index)
+                if not remaining:
+                    del self._futures[job_id], self._remaining[job_id]
             self._events.task_done(job_id, index, output)
 
     def _fail(self, job_id: str, code: str, message: str, field: str | None = None) -> None:
@@ -121,6 +128,7 @@ class DaskExecutor:
     def cancel(self, job_id: str) -> None:
         with self._lock:
             futures = self._futures.pop(job_id, [])
+            self._remaining.pop(job_id, None)
         if futures and self._client is not None:
             try:
                 self._client.cancel(futures)
