@@ -98,20 +98,23 @@ def test_killed_workers_fail_their_jobs_with_the_reason_and_are_replaced(make_se
         assert len(killed) == 2
         for pid in killed:
             os.kill(pid, signal.SIGKILL)
+        begun = time.monotonic()
 
         for job in doomed:  # the code's promise: failed with the reason, not retried
-            final = client.wait(job["id"], timeout=60)
+            final = client.wait(job["id"], timeout=60, poll=0.05)
             assert_ended_with_reason(final)
             assert final["status"] == "failed" and final["error"]["code"] == "worker_died", final
             assert "killed by signal 9" in final["error"]["message"]
+        failed = round(time.monotonic() - begun, 2)
         # /readyz: 503 while no replacement is warm, then 200 with two new workers.
-        (_, body), recovered = until(lambda: (state := readyz(server))[0] == 200 and state,
-                                     "/readyz ok with replaced workers", 120)
-        assert body["executor"]["ready"] == 2 and not set(body["executor"]["pids"]) & set(killed)
+        (_, body), recovered = until(
+            lambda: (state := readyz(server))[0] == 200 and state[1]["executor"]["ready"] == 2 and state,
+            "/readyz ok with both workers replaced", 120)
+        assert not set(body["executor"]["pids"]) & set(killed)
         assert client.wait(behind["id"], timeout=120)["status"] == "succeeded"  # the queued job was not lost
         after = client.wait(client.submit(**small_job())["id"], timeout=120)
         assert after["status"] == "succeeded"
-        print(f"\nworker kill -9: replaced and ready in {recovered} s")
+        print(f"\nworker kill -9: both jobs failed within {failed} s; replaced and ready {recovered} s later")
     jobs, results = stored_jobs(server.data_dir)
     assert set(jobs) == {*(job["id"] for job in doomed), behind["id"], after["id"]}
     assert sorted(results) == sorted([behind["id"], after["id"]])
@@ -187,6 +190,7 @@ def test_worker_that_cannot_write_the_cache_still_answers_its_jobs(make_server):
             assert status == 200 and body["executor"]["pids"] == [worker]  # true: the worker serves jobs
         finally:
             resource.prlimit(worker, resource.RLIMIT_FSIZE, (hard, hard))
+        print(f"\nworker RLIMIT_FSIZE: job succeeded uncached in {job['timings_ms']['run'] / 1000:.2f} s")
         # Space again: the next build is cached, without a restart.
         job = client.wait(client.submit(planners=["rg"], environment=small_env(),
                                         grid={"resolution": 0.2, "theta_steps": 72}, queries=[query])["id"],
@@ -260,14 +264,15 @@ def test_dask_scheduler_killed_fails_jobs_in_flight_and_recovers_when_one_is_bac
         in_flight = [client.submit(**slow_job(queries=200)) for _ in range(2)]  # one runs, one waits in Dask
         until(lambda: all(running(client, job["id"]) for job in in_flight), "jobs handed to Dask", 60)
         dask_cluster.kill_scheduler()
-
+        begun = time.monotonic()
         state, detected = until(lambda: executor_state(server), "/readyz reports the scheduler gone", READYZ_TRUTH_S)
         assert dask_cluster.address in state and "unreachable" in state
         for job in in_flight:
-            final = client.wait(job["id"], timeout=60)
+            final = client.wait(job["id"], timeout=60, poll=0.05)
             assert_ended_with_reason(final)
             assert final["status"] == "failed" and final["error"]["code"] == "executor_unavailable", final
             assert dask_cluster.address in final["error"]["message"]
+        failed = round(time.monotonic() - begun, 2)
         refused = httpx.post(f"{server.url}/jobs", json=small_job(), timeout=30)
         assert refused.status_code == 503 and refused.json()["error"]["code"] == "no_workers"
 
@@ -279,7 +284,8 @@ def test_dask_scheduler_killed_fails_jobs_in_flight_and_recovers_when_one_is_bac
         _, recovered = until(lambda: readyz(server)[0] == 200, "/readyz ok with the new scheduler", 120)
         after = client.wait(client.submit(**small_job())["id"], timeout=180)
         assert after["status"] == "succeeded", after
-        print(f"\nDask scheduler kill -9: /readyz 503 after {detected} s; ok {recovered} s after a new scheduler"
+        print(f"\nDask scheduler kill -9: /readyz 503 after {detected} s, both jobs failed within {failed} s;"
+              f" ok {recovered} s after a new scheduler"
               f" (+ worker) started, {round(time.monotonic() - begun, 2)} s to a succeeded job")
         ids = {warm["id"], after["id"], *(job["id"] for job in in_flight)}
         assert {job["id"] for job in client.jobs()} == ids  # the refused submission left no row
