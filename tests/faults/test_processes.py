@@ -186,6 +186,13 @@ def test_worker_that_cannot_write_the_cache_still_answers_its_jobs(make_server):
             assert job["status"] == "succeeded", job  # planned without caching, not failed by the cache
             assert all(entry["found"] and entry["verified"] for entry in client.result(job["id"])["results"])
             assert cache_files(server.data_dir) == before  # nothing written, no temporary file left behind
+            # A C-space layer read: the worker hands the bytes over and the API (its own disk) caches them.
+            env = client.upload_environment(small_env())
+            summary = httpx.get(f"{server.url}/environments/{env['id']}/cspace/summary",
+                                params={"resolution": 0.15, "theta_steps": 72}, timeout=120)
+            assert summary.status_code == 200, summary.text
+            assert summary.json()["cache"] == "miss" and len(cache_files(server.data_dir)) == len(before) + 1
+            before = cache_files(server.data_dir)
             status, body = readyz(server)
             assert status == 200 and body["executor"]["pids"] == [worker]  # true: the worker serves jobs
         finally:

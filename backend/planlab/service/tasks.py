@@ -84,12 +84,14 @@ def plan(payload: dict, progress: Progress) -> dict:
 
 
 def cspace(payload: dict, progress: Progress) -> dict:
-    """Build (or load) a C-space; returns its summary and, when this worker's cache is
-    not the API's (``cache_dir`` None: Dask), its packed file bytes for the API's cache."""
+    """Build (or load) a C-space; returns its summary and, when the API cannot read it from
+    this worker's cache (``cache_dir`` None: Dask; or the file could not be written: disk
+    full), its packed file bytes for the API's cache."""
     env, space, status = _space(payload, progress)
     progress(0.9, f"C-space {'built' if status == 'miss' else 'found in the cache'}; summarising")
     output = {"summary": summary(space, status)}
-    if payload.get("cache_dir") is None:
+    written = worker_cache(payload.get("cache_dir")).path(space.key)
+    if payload.get("cache_dir") is None or written is None or not written.exists():
         output["blob"] = pack(space)
     return output
 
