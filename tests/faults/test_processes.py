@@ -79,9 +79,9 @@ def stored_jobs(data_dir: Path) -> tuple[dict[str, tuple[str, int]], list[str]]:
 def alive(pid: int) -> bool:
     try:
         os.kill(pid, 0)
-    except ProcessLookupError:
+        return Path(f"/proc/{pid}/stat").read_text().split(") ")[1][0] != "Z"  # a zombie has ended
+    except (ProcessLookupError, FileNotFoundError):
         return False
-    return Path(f"/proc/{pid}/stat").read_text().split(") ")[1][0] != "Z"
 
 
 # -- 1. a local worker kill -9 mid-job -----------------------------------------------------
