@@ -12,6 +12,7 @@ import time
 from pathlib import Path
 
 import httpx
+import pytest
 from planlab.bench import SMALL_ENVIRONMENT
 from planlab.client import Client
 
@@ -100,3 +101,19 @@ class Server:
         return Client(self.url, **kwargs)
 
 
+@pytest.fixture
+def make_server(tmp_path):
+    """Start extra servers (own data directories under tmp_path); each is stopped afterwards.
+
+    A fixture of the API and fault tests: their conftest files import it.
+    """
+    started: list[Server] = []
+
+    def make(name: str = "data", **environment: str) -> Server:
+        instance = Server(tmp_path / name, **environment)
+        started.append(instance)
+        return instance
+
+    yield make
+    for instance in started:
+        instance.stop()

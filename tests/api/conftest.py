@@ -9,7 +9,7 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).parent))  # for ``apitools`` (the tests' helpers), whatever the import mode
 
-from apitools import Server, small_env  # noqa: E402
+from apitools import Server, small_env, make_server  # noqa: E402,F401  (make_server: a fixture)
 
 @pytest.fixture(scope="session")
 def server(tmp_path_factory):
@@ -24,19 +24,6 @@ def client(server):
         yield api
 
 
-@pytest.fixture
-def make_server(tmp_path):
-    """Start extra servers (own data directories) for fault and limit tests; stopped afterwards."""
-    started: list[Server] = []
-
-    def make(name: str = "data", **environment: str) -> Server:
-        instance = Server(tmp_path / name, **environment)
-        started.append(instance)
-        return instance
-
-    yield make
-    for instance in started:
-        instance.stop()
 
 
 @pytest.fixture
