@@ -90,6 +90,16 @@ def click_world(page, session, x: float, y: float) -> None:
     page.mouse.click(*world_to_screen(page, session, x, y))
 
 
+def open_environment(browser, workbench, env_id: str):
+    """A new tab of the workbench on ``?env=env_id``, once its session has opened that environment: (page, session)."""
+    known = set(workbench.sessions)
+    page = open_page(browser, f"{workbench.url}/?env={env_id}")
+    session = session_of(workbench, known)
+    wait_until(lambda: session.draft is not None and session.draft.env_id == env_id, OPEN_TIMEOUT_S,
+               message="the environment to open")
+    return page, session
+
+
 def open_tab(page, name: str) -> None:
     page.get_by_role("tab", name=name).click()
 

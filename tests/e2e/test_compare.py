@@ -13,7 +13,7 @@ import pytest
 
 from planlab_workbench._compare import DEFAULT_PLANNERS
 
-from ._page import OPEN_TIMEOUT_S, check_only, open_page, open_tab, session_of, wait_until
+from ._page import check_only, open_environment, open_page, open_tab, session_of, wait_until
 from .test_workbench import ROOM
 
 pytestmark = pytest.mark.e2e
@@ -28,11 +28,7 @@ def compared(client):
 
 @pytest.fixture(scope="module")
 def tab(browser, workbench, compared):
-    known = set(workbench.sessions)
-    page = open_page(browser, f"{workbench.url}/?env={compared['id']}")
-    session = session_of(workbench, known)
-    wait_until(lambda: session.draft is not None and session.draft.env_id == compared["id"], OPEN_TIMEOUT_S,
-               message="the environment to open")
+    page, session = open_environment(browser, workbench, compared["id"])
     open_tab(page, "Compare")
     yield page, session
     page.close()

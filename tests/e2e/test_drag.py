@@ -15,7 +15,7 @@ import pytest
 from planlab_workbench._compare import STALE_COLOUR
 from planlab_workbench._handles import handle_size
 
-from ._page import OPEN_TIMEOUT_S, check_only, drag, open_page, open_tab, session_of, wait_for_camera, wait_until, world_to_screen
+from ._page import OPEN_TIMEOUT_S, check_only, drag, open_environment, open_tab, wait_for_camera, wait_until, world_to_screen
 from .test_workbench import ROOM
 
 pytestmark = pytest.mark.e2e
@@ -31,11 +31,8 @@ def dragged(client):
 
 @pytest.fixture(scope="module")
 def tab(browser, workbench, dragged):
-    known = set(workbench.sessions)
-    page = open_page(browser, f"{workbench.url}/?env={dragged['id']}")
-    session = session_of(workbench, known)
-    wait_until(lambda: session.draft is not None and session.draft.env_id == dragged["id"]
-               and session.handles.handle("goal") is not None, OPEN_TIMEOUT_S, message="the environment and its handles")
+    page, session = open_environment(browser, workbench, dragged["id"])
+    wait_until(lambda: session.handles.handle("goal") is not None, OPEN_TIMEOUT_S, message="the goal's handle")
     open_tab(page, "Compare")
     check_only(page, session, PLANNERS)
     wait_for_camera(session, (50, 30, 0))

@@ -20,7 +20,7 @@ import pytest
 from planlab_workbench import Workbench
 from planlab_workbench import _geometry as geo
 
-from ._page import (OPEN_TIMEOUT_S, canvas_box, check_only, canvas_png, changed_fraction, choose, open_page, open_tab, session_of, set_number,
+from ._page import (OPEN_TIMEOUT_S, canvas_box, check_only, canvas_png, changed_fraction, choose, open_environment, open_page, open_tab, session_of, set_number,
                     set_slider, wait_for_camera, wait_for_layer, wait_until, world_to_screen)
 from .conftest import ApiProcess, free_port
 from .test_workbench import ROOM
@@ -38,11 +38,7 @@ def inspected(client):
 
 @pytest.fixture(scope="module")
 def tab(browser, workbench, inspected):
-    known = set(workbench.sessions)
-    page = open_page(browser, f"{workbench.url}/?env={inspected['id']}")
-    session = session_of(workbench, known)
-    wait_until(lambda: session.draft is not None and session.draft.env_id == inspected["id"], OPEN_TIMEOUT_S,
-               message="the environment to open")
+    page, session = open_environment(browser, workbench, inspected["id"])
     open_tab(page, "C-space")
     wait_for_layer(session)
     yield page, session
