@@ -1,11 +1,12 @@
 """A small typed REST client for planlab's API (used by scripts and the workbench).
 
->>> client = Client("http://127.0.0.1:8000")                       # doctest: +SKIP
->>> env = client.upload_environment("environments/a.json")        # doctest: +SKIP
->>> job = client.submit(planners=["astar_rr"], environment_id=env["id"])  # doctest: +SKIP
->>> client.wait(job["id"])["status"]                              # doctest: +SKIP
-'succeeded'
->>> client.result(job["id"])["results"][0]["metrics"]             # doctest: +SKIP
+Against a running ``planlab api`` (``docs/api.md`` has a fuller, tested example)::
+
+    client = Client("http://127.0.0.1:8000")
+    env = client.upload_environment("environments/a-away-from-goal.json")
+    job = client.submit(planners=["astar_rr"], environment_id=env["id"])
+    client.wait(job["id"])["status"]                      # 'succeeded'
+    client.result(job["id"])["results"][0]["metrics"]
 
 Every error the server answers becomes an :class:`ApiError` with the HTTP status and
 the server's ``{"error": {"code", "message", "field"}}``.
@@ -32,6 +33,10 @@ class ApiError(Exception):
         self.message = message
         self.field = field
         super().__init__(f"{status} {code}: {message}")
+
+
+#: A job's event stream silent this long is dead (the server sends a keep-alive every 10 s).
+EVENTS_SILENCE_S = 30.0
 
 
 class Client:
@@ -160,15 +165,27 @@ class Client:
     def cancel(self, job_id: str) -> dict:
         return self._json("DELETE", f"/jobs/{job_id}")
 
-    def events(self, job_id: str) -> Iterator[dict]:
-        """The job's server-sent events, each a job object; ends with the job."""
-        with self._http.stream("GET", f"/jobs/{job_id}/events", timeout=None) as response:
-            if response.status_code >= 400:
-                response.read()
-                raise _api_error(response)
-            for line in response.iter_lines():
-                if line.startswith("data:"):
-                    yield json.loads(line[5:])
+    def events(self, job_id: str, *, silence_s: float | None = EVENTS_SILENCE_S) -> Iterator[dict]:
+        """The job's server-sent events, each a job object; ends with the job.
+
+        The server writes at least a keep-alive every 10 s; a stream silent for
+        ``silence_s`` seconds (default 30; None waits for ever) raises
+        ``ApiError(0, "timeout")``, and a broken one ``ApiError(0, "unreachable")``.
+        """
+        timeout = httpx.Timeout(self._http.timeout.connect, read=silence_s, write=self._http.timeout.write,
+                                pool=self._http.timeout.pool)
+        try:
+            with self._http.stream("GET", f"/jobs/{job_id}/events", timeout=timeout) as response:
+                if response.status_code >= 400:
+                    response.read()
+                    raise _api_error(response)
+                for line in response.iter_lines():
+                    if line.startswith("data:"):
+                        yield json.loads(line[5:])
+        except httpx.TimeoutException as error:
+            raise ApiError(0, "timeout", f"events of job {job_id}: silent for {silence_s} s ({error})") from None
+        except httpx.TransportError as error:
+            raise ApiError(0, "unreachable", f"events of job {job_id}: {error}") from None
 
     # -- benchmarks -----------------------------------------------------------
 

@@ -3,8 +3,10 @@
 It holds no planning logic: everything it shows comes from the REST API through
 :class:`planlab.client.Client`.
 
->>> import planlab_workbench
->>> planlab_workbench.run("http://127.0.0.1:8000", port=8080)   # doctest: +SKIP
+It serves a page against a running API (a blocking call)::
+
+    import planlab_workbench
+    planlab_workbench.run("http://127.0.0.1:8000", port=8080)
 """
 
 from ._app import Workbench

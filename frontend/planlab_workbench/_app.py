@@ -16,8 +16,10 @@ log = logging.getLogger(__name__)
 class Workbench:
     """The viser page for a planlab API at ``api_url``.
 
-    >>> bench = Workbench("http://127.0.0.1:8000", port=0)   # doctest: +SKIP
-    >>> bench.start(); print(bench.url); bench.stop()        # doctest: +SKIP
+    ::
+
+        bench = Workbench("http://127.0.0.1:8000", port=0)
+        bench.start(); print(bench.url); bench.stop()
     """
 
     def __init__(self, api_url: str, host: str = "127.0.0.1", port: int = 8080, token: str | None = None):

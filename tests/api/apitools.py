@@ -36,6 +36,21 @@ def slow_job(queries: int = 40) -> dict:
     return {"planners": ["all"], "environment": small_env(), "grid": SLOW_GRID, "queries": [query] * queries}
 
 
+#: The test suite's own settings (where CI's PostgreSQL and Chromium are): not planlab's.
+TEST_KNOBS = ("PLANLAB_TEST_POSTGRES_URL", "PLANLAB_CHROMIUM")
+
+
+def clean_environ(**settings: str) -> dict[str, str]:
+    """``os.environ`` without a developer's planlab settings (``PLANLAB_*``, ``DATABASE_URL``), plus ``settings``.
+
+    A server a test starts sees only what the test gives it: a ``PLANLAB_API_TOKEN`` or a
+    ``PLANLAB_EXECUTOR`` exported in the developer's shell does not leak in.
+    """
+    kept = {k: v for k, v in os.environ.items()
+            if not ((k.startswith("PLANLAB_") and k not in TEST_KNOBS) or k == "DATABASE_URL")}
+    return {**kept, **settings}
+
+
 def free_port() -> int:
     with socket.socket() as probe:
         probe.bind(("127.0.0.1", 0))
@@ -49,9 +64,8 @@ class Server:
         self.data_dir = data_dir
         self.port = free_port()
         self.url = f"http://127.0.0.1:{self.port}"
-        self.environment = {**os.environ, "PLANLAB_DATA_DIR": str(data_dir), "PLANLAB_WORKERS": "2",
-                            "PYTHONUNBUFFERED": "1", **environment}
-        self.environment.pop("DATABASE_URL", None)
+        self.environment = clean_environ(PLANLAB_DATA_DIR=str(data_dir), PLANLAB_WORKERS="2", PYTHONUNBUFFERED="1",
+                                         **environment)
         self.process: subprocess.Popen | None = None
         self.log = data_dir.parent / f"{data_dir.name}-server.log"
 

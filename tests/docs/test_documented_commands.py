@@ -172,7 +172,8 @@ def _docker_compose(*args: str) -> Callable:
     def check(text: str, ctx: Context) -> None:
         command = shutil.which("docker-compose")
         if command is None:
-            pytest.skip("docker-compose is not installed (apt-get install docker-compose, as .ci/run does)")
+            reason = "docker-compose is not installed (apt-get install docker-compose, as .ci/run does)"
+            (pytest.fail if os.environ.get("CI", "").lower() in ("1", "true", "yes") else pytest.skip)(reason)
         proc = run([command, *args], ctx, cwd=ROOT)
         assert proc.returncode == 0, explain(proc, f"docker-compose {' '.join(args)}")
         services = run([command, "config", "--services"], ctx, cwd=ROOT).stdout.split()

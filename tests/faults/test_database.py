@@ -318,12 +318,12 @@ class Relay:
 
 
 @pytest.fixture
-def postgres_schema():
+def postgres_schema(missing_service):
     """A URL of the test PostgreSQL in a schema of its own: skipped without PLANLAB_TEST_POSTGRES_URL,
     failed (not skipped) when it is set and the server is not usable."""
     url = os.environ.get("PLANLAB_TEST_POSTGRES_URL")
     if not url:
-        pytest.skip("PLANLAB_TEST_POSTGRES_URL is not set (CI sets it): no PostgreSQL to stop")
+        missing_service("PLANLAB_TEST_POSTGRES_URL is not set (.ci/run starts one): no PostgreSQL to stop")
     schema = f"planlab_faults_{uuid.uuid4().hex[:8]}"
     admin = create_engine(Settings(database_url=url).url)
     try:

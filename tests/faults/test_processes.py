@@ -22,7 +22,7 @@ from pathlib import Path
 import httpx
 import pytest
 
-from apitools import ROOT, SMALL_ENV, SMALL_GRID, free_port, slow_job, small_env
+from apitools import ROOT, SMALL_ENV, SMALL_GRID, clean_environ, free_port, slow_job, small_env
 from planlab.service.app import MAX_ATTEMPTS
 
 #: A bound on a server's start (a worker warms up its compiled kernels): generous, for a loaded machine.
@@ -223,7 +223,7 @@ class DaskCluster:
         with (self.directory / "dask.log").open("ab") as log:
             return subprocess.Popen([sys.executable, "-m", *arguments], stdout=log, stderr=subprocess.STDOUT,
                                     cwd=ROOT, start_new_session=True,
-                                    env={**os.environ, "PLANLAB_DATA_DIR": str(self.directory / "worker-data")})
+                                    env=clean_environ(PLANLAB_DATA_DIR=str(self.directory / "worker-data")))
 
     def start_scheduler(self) -> None:
         self.scheduler = self._run("distributed.cli.dask_scheduler", "--host", "127.0.0.1", "--port",
@@ -246,7 +246,6 @@ class DaskCluster:
 
 @pytest.fixture
 def dask_cluster(tmp_path):
-    pytest.importorskip("distributed")
     cluster = DaskCluster(tmp_path)
     cluster.start_scheduler()
     cluster.start_worker()

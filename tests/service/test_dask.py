@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import distributed  # a hard dependency of planlab (pyproject)
 import pytest
 
 from planlab.bench import SMALL_ENVIRONMENT
@@ -9,7 +10,6 @@ from planlab.planners import PLANNERS
 from planlab.service import Service, Settings
 from planlab.service.executors.dask_executor import DaskExecutor
 
-distributed = pytest.importorskip("distributed")
 
 ENV = {**SMALL_ENVIRONMENT, "name": "dask-small"}
 

@@ -1,4 +1,4 @@
-"""docker-compose.yml is accepted by ``docker-compose config -q`` (when the command exists)."""
+"""docker-compose.yml is accepted by ``docker-compose config -q`` (a failure under CI=true when the command is missing)."""
 
 from __future__ import annotations
 
@@ -6,15 +6,13 @@ import shutil
 import subprocess
 from pathlib import Path
 
-import pytest
-
 ROOT = Path(__file__).resolve().parents[2]
 
 
-def test_compose_file_is_valid():
+def test_compose_file_is_valid(missing_service):
     command = shutil.which("docker-compose")
     if command is None:
-        pytest.skip("docker-compose is not installed (apt-get install docker-compose)")
+        missing_service("docker-compose is not installed (apt-get install docker-compose, as .ci/run does)")
     checked = subprocess.run([command, "-f", str(ROOT / "docker-compose.yml"), "config", "-q"], cwd=ROOT,
                              capture_output=True, text=True, timeout=60)
     assert checked.returncode == 0, checked.stderr

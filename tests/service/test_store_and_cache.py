@@ -21,30 +21,33 @@ ENV = {"name": "store", "bounds": [0, 0, 10, 10], "robot": {"kind": "polygon", "
        "obstacles": [{"id": "block", "polygon": [[4, 4], [6, 4], [6, 6], [4, 6]]}], "start": [1.5, 1.5, 0], "goal": [8.5, 8.5, 0]}
 
 
-def _postgres_url() -> str | None:
+def _postgres_url() -> tuple[str | None, str | None]:
+    """(the test PostgreSQL's URL, None), or (None, why there is none)."""
     url = os.environ.get("PLANLAB_TEST_POSTGRES_URL")
     if not url:
-        return None
+        return None, None
     try:
         with create_engine(Settings(database_url=url).url).connect() as connection:
             connection.execute(text("SELECT 1"))
-    except Exception:
-        return None
-    return url
+    except Exception as error:
+        return None, f"PLANLAB_TEST_POSTGRES_URL is set but PostgreSQL is not usable: {type(error).__name__}: {error}"
+    return url, None
 
 
-POSTGRES = _postgres_url()
+POSTGRES, POSTGRES_ERROR = _postgres_url()
 
 
 @pytest.fixture(params=["sqlite", pytest.param("postgresql", marks=pytest.mark.postgres)])
-def store(request, tmp_path):
+def store(request, tmp_path, missing_service):
     if request.param == "sqlite":
         running = Store(Settings(data_dir=tmp_path).url)
         yield running
         running.close()
         return
+    if POSTGRES_ERROR:  # a wrong URL or a server down is a failure everywhere, never a skip
+        pytest.fail(POSTGRES_ERROR)
     if POSTGRES is None:
-        pytest.skip("no PostgreSQL server reachable via PLANLAB_TEST_POSTGRES_URL")
+        missing_service("PLANLAB_TEST_POSTGRES_URL is not set: no PostgreSQL to test the store on (.ci/run starts one)")
     schema = f"planlab_test_{uuid.uuid4().hex[:8]}"
     admin = create_engine(Settings(database_url=POSTGRES).url)
     with admin.begin() as connection:
