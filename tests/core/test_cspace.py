@@ -167,16 +167,42 @@ def test_stats_count_voxels_decided_by_bounding_boxes():
 
 @pytest.mark.parametrize("theta_steps", [1, 2, 3])
 def test_tiny_theta_counts_wrap_correctly(theta_steps):
-    env = corridor_env(6.0)
+    # A small box in an open room: it turns freely away from the block and the walls, so
+    # rotation edges exist (the corridor map had none at this grid: nothing was checked).
+    env = parse_environment({
+        "bounds": [0, 0, 10, 10],
+        "obstacles": [{"id": "block", "polygon": [[4, 4], [6, 4], [6, 6], [4, 6]]}],
+        "robot": {"kind": "polygon", "footprint": [[-0.6, -0.2], [0.6, -0.2], [0.6, 0.2], [-0.6, 0.2]]},
+    })
     space = build(env, make_grid(env, 1.0, theta_steps))
     nt, ny, nx = space.grid.shape
-    for flat in np.flatnonzero((space.flat & kernels.VOXEL) == 0)[:50]:
+    assert nt == theta_steps
+    plane = ny * nx
+    free = np.flatnonzero((space.flat & kernels.VOXEL) == 0)
+    assert len(free) > 0
+    turns = {}  # voxel -> the voxel one layer up, over a free rotation edge
+    for flat in free:
         up = kernels.step(flat, space.flat, 4, nt, ny, nx)
         down = kernels.step(flat, space.flat, 5, nt, ny, nx)
-        if theta_steps == 1:
+        k, cell = divmod(int(flat), plane)
+        if theta_steps == 1:  # no rotation edge at all: the only layer is not its own neighbour
             assert up == -1 and down == -1
+            continue
+        assert up in (-1, (k + 1) % nt * plane + cell)  # the same cell, one layer up, wrapping at the top
+        assert down in (-1, (k - 1) % nt * plane + cell)  # and down, wrapping at the bottom
         if up >= 0:
             assert kernels.step(up, space.flat, 5, nt, ny, nx) == flat
+            turns[int(flat)] = int(up)
+        if down >= 0:
+            assert kernels.step(down, space.flat, 4, nt, ny, nx) == flat
+    if theta_steps == 1:
+        return
+    wraps = [flat for flat in turns if flat // plane == nt - 1]
+    assert wraps and all(turns[flat] // plane == 0 for flat in wraps)  # the top layer turns on into layer 0
+    # and some turns are refused between two free voxels: the edge is the sweep's, not the layers'
+    refused = [flat for flat in free if int(flat) not in turns
+               and not space.flat[((flat // plane + 1) % nt) * plane + flat % plane] & kernels.VOXEL]
+    assert refused
 
 
 def test_non_convex_footprint_and_obstacle_match_the_reference():
