@@ -9,6 +9,7 @@ import pytest
 from planlab.core.environment import (MAX_DESCRIPTION_LENGTH, MAX_JSON_DEPTH, MAX_NAME_LENGTH, decode_json, json_depth,
                                     load_environment, parse_environment)
 from planlab.core.errors import InvalidInput
+from planlab.core.geometry import obstacle_geometry
 from planlab.core.grid import make_grid
 
 BASE = {
@@ -44,8 +45,13 @@ def test_the_design_example_loads():
 
 def test_every_shipped_environment_loads(environment_files):
     for path in environment_files:
+        raw = json.loads(path.read_text())
         env = load_environment(path)
-        assert env.start is not None and env.goal is not None, path
+        assert env.name == path.stem, path
+        # every shipped map has its default query, as written in the file
+        assert env.start == tuple(raw["start"]) and env.goal == tuple(raw["goal"]), path
+        assert env.to_json() == raw, path  # the files are canonical: loading drops, adds and changes nothing
+        assert parse_environment(env.to_json()) == env, path
 
 
 def test_self_intersecting_obstacle_is_named_by_index_and_id():
@@ -103,13 +109,23 @@ def test_footprint_must_be_valid_but_need_not_contain_reference_point():
 def test_either_winding_and_non_convex_obstacles_are_accepted():
     clockwise = [[60, 20], [70, 20], [70, 10], [60, 10]]
     l_shape = [[75, 30], [95, 30], [95, 34], [79, 34], [79, 45], [75, 45]]
-    env = parse_environment(with_changes(obstacles=[{"id": "cw", "polygon": clockwise}, {"id": "l", "polygon": l_shape}]))
-    assert len(env.obstacles) == 2
+    obstacles = [{"id": "cw", "polygon": clockwise}, {"id": "l", "polygon": l_shape}]
+    # the start stands in the L's notch: free, as the L is not replaced by its convex hull
+    env = parse_environment(with_changes(obstacles=obstacles, start=[87, 40, 0]))
+    assert env.to_json()["obstacles"] == obstacles  # kept as given: winding, vertex order and the reflex vertex
+    assert [geometry.area for geometry in obstacle_geometry(env)] == [100.0, 124.0]  # both solid, clockwise or not
+    error = refused(with_changes(obstacles=obstacles, start=[65, 15, 0]))  # inside the clockwise square
+    assert (error.field, error.reason) == ("start", 'the robot (with margin 1) at (65, 15, 0°) collides with obstacles[0] (id "cw")')
 
 
 def test_unknown_fields_and_robot_kinds_are_refused():
-    assert "robot" in refused(with_changes(robot={"kind": "blimp"})).field
-    assert "colour" in refused(with_changes(colour="red")).field
+    error = refused(with_changes(robot={"kind": "blimp"}))
+    assert error.field == "robot"
+    assert error.reason == "Input tag 'blimp' found using 'kind' does not match any of the expected tags: 'point', 'polygon'"
+    error = refused(with_changes(colour="red"))
+    assert (error.field, error.reason) == ("colour", "Extra inputs are not permitted")
+    error = refused(with_changes(robot={"kind": "point", "colour": "red"}))  # nested: the path to the field
+    assert (error.field, error.reason) == ("robot.colour", "Extra inputs are not permitted")
 
 
 def test_geojson_feature_collection_as_obstacles_and_bare():
