@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import heapq
+import json
 
 import numpy as np
 import pytest
@@ -225,21 +226,66 @@ def test_no_path_is_a_result_with_a_reason():
         assert not result.found and "different free components" in result.reason
 
 
+#: Each planner's family and the parameters its schema offers (GET /planners serves these).
+REGISTERED = {
+    "wrn": ("wavefront_descent", {"order", "seed"}),
+    "wpn": ("wavefront_descent", {"order"}),
+    "astar_c": ("astar", {"translation_cost", "rotation_cost", "heuristic", "record_expansion"}),
+    "astar_rr": ("astar", {"record_expansion"}),
+    "tcmr": ("wavefront_descent", {"order"}),
+    "tclv": ("wavefront_descent", {"order", "privileged_deg", "bonus"}),
+    "rg": ("route_graph", {"order"}),
+}
+
+
 def test_registry_describes_every_planner_with_a_schema():
-    assert set(BOX_PUSHING) <= set(PLANNERS)
-    for spec in PLANNERS.values():
+    assert list(BOX_PUSHING) == list(REGISTERED)  # the order of "all" (results, tables, the workbench)
+    assert set(PLANNERS) == set(REGISTERED)
+    for pid, spec in PLANNERS.items():
         described = spec.describe()
-        assert described["paper"] and described["robot_kinds"] and described["params_schema"]["type"] == "object"
+        family, params = REGISTERED[pid]
+        assert set(described) == {"id", "title", "family", "paper", "section", "robot_kinds", "optimises",
+                                  "params_schema"}, pid
+        assert (described["id"], described["family"]) == (pid, family)
+        assert described["title"].endswith(f"({pid.upper().replace('ASTAR_', 'A*')})"), described["title"]
+        assert described["paper"] == "box-pushing-object-path-planner" and described["section"].startswith("4.")
+        assert described["robot_kinds"] == ["point", "polygon"]
+        schema = described["params_schema"]
+        assert schema == spec.params_model.model_json_schema() and json.loads(json.dumps(schema)) == schema
+        assert schema["type"] == "object" and schema["additionalProperties"] is False, pid  # unknown keys refused
+        assert set(schema["properties"]) == params, pid
+        defaults = spec.parse_params({})  # no params at all is valid, and gives the schema's defaults
+        for name, prop in schema["properties"].items():
+            if "default" in prop:
+                assert getattr(defaults, name) == prop["default"], (pid, name)
 
 
 def test_bad_params_name_the_planner_and_field():
     from planlab.core.errors import InvalidInput
 
-    with pytest.raises(InvalidInput) as info:
-        get_planner("astar_c").parse_params({"rotation_cost": -1})
-    assert info.value.field == "params.astar_c.rotation_cost"
-    with pytest.raises(InvalidInput):
+    def refusal(pid, params):
+        with pytest.raises(InvalidInput) as info:
+            get_planner(pid).parse_params(params)
+        return info.value.field, info.value.reason
+
+    assert refusal("astar_c", {"rotation_cost": -1}) == ("params.astar_c.rotation_cost", "Input should be greater than 0")
+    assert refusal("tclv", {"bonus": 0.5}) == ("params.tclv.bonus", "Input should be greater than or equal to 1")
+    assert refusal("wpn", {"bogus": 1}) == ("params.wpn.bogus", "Extra inputs are not permitted")
+    assert refusal("wpn", {"order": ["+x", "-x", "+y", "-y", "+theta", "up"]}) == (
+        "params.wpn.order.5", "Input should be '+x', '-x', '+y', '-y', '+theta' or '-theta'")
+    with pytest.raises(InvalidInput) as info:  # a move twice: refused at the latest when the order is used
         get_planner("wpn").parse_params({"order": ["+x", "+x", "+y", "-y", "+theta", "-theta"]}).order_array()
+    assert info.value.field.endswith("order") and "each of the six moves exactly once" in info.value.reason
+
+
+@pytest.mark.xfail(strict=True, reason="backend bug: a repeated move passes parse_params and validate_plan; "
+                                       "order_array() refuses it at run time as 'params.order', without the planner")
+def test_a_repeated_move_is_refused_with_the_other_bad_params():
+    from planlab.core.errors import InvalidInput
+
+    with pytest.raises(InvalidInput) as info:
+        get_planner("wpn").parse_params({"order": ["+x", "+x", "+y", "-y", "+theta", "-theta"]})
+    assert info.value.field == "params.wpn.order"
 
 
 def test_survey_square_point_robot_shortest_path():
