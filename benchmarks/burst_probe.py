@@ -55,7 +55,7 @@ def start_server(data_dir: Path, extra_env: dict[str, str]) -> tuple[subprocess.
 def quantiles(values: list[float]) -> str:
     if len(values) < 2:
         return "too few samples"
-    cuts = statistics.quantiles(values, n=100)
+    cuts = statistics.quantiles(values, n=100, method="inclusive")  # never beyond the samples
     return f"n {len(values)}, p50 {cuts[49]:.1f} ms, p95 {cuts[94]:.1f} ms, max {max(values):.1f} ms"
 
 

@@ -235,7 +235,7 @@ def main(argv: list[str] | None = None) -> int:
         planning.join()
         listed = httpx.get(f"{url}/jobs", params={"environment_id": env_id, "limit": 1000}, timeout=30).json()
     succeeded = sum(1 for s in outcomes.values() if s == "succeeded")
-    quantiles = statistics.quantiles(latencies, n=100) if len(latencies) > 1 else [float("nan")] * 99
+    quantiles = statistics.quantiles(latencies, n=100, method="inclusive") if len(latencies) > 1 else [float("nan")] * 99
     print(f"clients {args.clients}, jobs submitted {len(submitted)} (distinct {len(set(submitted))}), "
           f"listed by the API {listed['total']}, succeeded {succeeded}, other {len(outcomes) - succeeded}, "
           f"unfinished {len(submitted) - len(outcomes)}")

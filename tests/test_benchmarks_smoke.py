@@ -76,3 +76,47 @@ def test_speed_quick_without_the_api():
 @pytest.mark.slow
 def test_speed_quick_with_the_api():
     check_report(speed_report(), with_api=True)
+
+
+# ----------------------------------------------------------------- every other benchmark, in a short mode
+
+
+def run_benchmark(script: str, *flags: str) -> subprocess.CompletedProcess:
+    proc = subprocess.run([str(PYTHON), str(ROOT / "benchmarks" / script), *flags], cwd=ROOT, capture_output=True,
+                          text=True, timeout=RUN_TIMEOUT_S)
+    assert proc.returncode == 0, f"{script} {' '.join(flags)} exited {proc.returncode}:\n{proc.stderr[-3000:]}"
+    return proc
+
+
+def test_goal_fields_speed_short():
+    report = json.loads(run_benchmark("goal_fields_speed.py", "--goals", "2", "--repeats", "1", "--json").stdout)
+    assert len(report["maps"]) >= 5 and all(row["goals"] == 2 for row in report["maps"])
+    # the run-based link distance and the ray-based one it replaced give the same field on every map
+    assert all(row["identical"] for row in report["maps"]), [row["map"] for row in report["maps"] if not row["identical"]]
+    assert all(row["links_new_ms"] > 0 and row["wavefront_ms"] > 0 for row in report["maps"])
+
+
+def test_verify_speed_short():
+    rows = json.loads(run_benchmark("verify_speed.py", "--moves", "20", "--repeats", "1", "--json").stdout)
+    assert len(rows) >= 5 and all(row["moves"] == 20 for row in rows)
+    # the fast verifier agrees with the reference one on every map's moves
+    assert all(row["agree"] and row["ok"] for row in rows), rows
+
+
+@pytest.mark.slow
+def test_load_jobs_short():
+    out = run_benchmark("load_jobs.py", "--clients", "2", "--jobs", "2", "--plan-requests", "2", "--plan-clients", "1",
+                        "--max-seconds", "120").stdout
+    assert "succeeded 2, other 0, unfinished 0" in out and "OK: all jobs completed, none lost or duplicated" in out, out
+
+
+@pytest.mark.slow
+def test_burst_probe_short():
+    out = run_benchmark("burst_probe.py", "--jobs", "4", "--threads", "2", "--pollers", "1").stdout
+    assert "4 submissions from 2 threads" in out and "distinct 4, unfinished 0" in out, out
+
+
+@pytest.mark.slow
+def test_workbench_drag_short():
+    out = run_benchmark("workbench_drag.py", "--drags", "1", "--seconds", "1").stdout
+    assert "drag 1:" in out and "median:" in out and "release → every path drawn" in out, out
