@@ -9,6 +9,8 @@ from pathlib import Path
 
 import pytest
 
+from planlab import cli
+
 ROOT = Path(__file__).resolve().parents[2]
 ENV = ROOT / "environments"
 
@@ -72,11 +74,27 @@ def test_bad_file_exits_2(tmp_path):
     assert 'obstacles[0] (id "bow"): self-intersecting polygon' in proc.stderr
 
 
-def test_cspace_layer_png(tmp_path):
+def test_cspace_layer_png(tmp_path, capsys):
+    from planlab.core.cspace import build
+    from planlab.core.environment import load_environment
+    from planlab.core.grid import make_grid
+
+    corridor = ENV / "b-orientation-corridor.json"  # its default grid: 72 θ-layers
     png = tmp_path / "layer.png"
-    proc = planlab("cspace", ENV / "b-orientation-corridor.json", "--layer", "18", "--png", png, "--resolution", "1", check=0)
-    assert "90°" in proc.stdout and png.stat().st_size > 10_000
-    planlab("cspace", ENV / "b-orientation-corridor.json", "--layer", "99", "--png", png, check=2)
+    proc = planlab("cspace", corridor, "--layer", "18", "--png", png, "--resolution", "1", check=0)
+    env = load_environment(corridor)
+    free = build(env, make_grid(env, 1.0)).free_fraction()[18]  # the same layer, built here
+    assert proc.stdout == f"wrote {png}: layer 18 (90°), free {100 * free:.1f} %\n" and proc.stderr == ""
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 10_000
+    refused = tmp_path / "refused.png"
+    proc = planlab("cspace", corridor, "--layer", "99", "--png", refused, check=2)
+    assert proc.stderr == "error: --layer: must be from 0 to 71 for 72 θ-layers, got 99\n"
+    assert proc.stdout == "" and not refused.exists()
+    # the same command in this process (no second start-up): below 0, and a point robot's single layer
+    for path, layer, allowed in ((corridor, "-1", "must be from 0 to 71 for 72 θ-layers"),
+                                 (ENV / "survey-square.json", "1", "must be 0 (this C-space has a single layer)")):
+        assert cli.main(["cspace", str(path), "--layer", layer, "--png", str(refused)]) == 2
+        assert capsys.readouterr() == ("", f"error: --layer: {allowed}, got {layer}\n") and not refused.exists()
 
 
 def test_bench_json_shape_and_files(tmp_path):
