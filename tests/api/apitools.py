@@ -64,8 +64,8 @@ class Server:
         self.data_dir = data_dir
         self.port = free_port()
         self.url = f"http://127.0.0.1:{self.port}"
-        self.environment = clean_environ(PLANLAB_DATA_DIR=str(data_dir), PLANLAB_WORKERS="2", PYTHONUNBUFFERED="1",
-                                         **environment)
+        self.environment = clean_environ(**{"PLANLAB_DATA_DIR": str(data_dir), "PLANLAB_WORKERS": "2",
+                                            "PYTHONUNBUFFERED": "1", **environment})
         self.process: subprocess.Popen | None = None
         self.log = data_dir.parent / f"{data_dir.name}-server.log"
 

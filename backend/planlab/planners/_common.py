@@ -5,7 +5,7 @@ from __future__ import annotations
 from typing import Literal
 
 import numpy as np
-from pydantic import Field
+from pydantic import Field, field_validator
 
 from ..core.grid import DIRECTION_INDEX
 from .registry import PlannerParams
@@ -21,14 +21,18 @@ class OrderedParams(PlannerParams):
         default_factory=lambda: list(PAPER_ORDER),
         min_length=6,
         max_length=6,
+        json_schema_extra={"uniqueItems": True},
         description="Order in which neighbours are evaluated (ties go to the earlier one); a permutation of the six moves.",
     )
 
-    def order_array(self) -> np.ndarray:
-        if sorted(self.order) != sorted(DIRECTION_INDEX):
-            from ..core.errors import InvalidInput
+    @field_validator("order")
+    @classmethod
+    def _a_permutation(cls, order: list[str]) -> list[str]:
+        if sorted(order) != sorted(DIRECTION_INDEX):
+            raise ValueError("must name each of the six moves exactly once")
+        return order
 
-            raise InvalidInput("params.order", "must name each of the six moves exactly once")
+    def order_array(self) -> np.ndarray:
         return np.array([DIRECTION_INDEX[d] for d in self.order], dtype=np.int64)
 
 

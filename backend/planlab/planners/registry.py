@@ -17,9 +17,13 @@ from ..core.errors import InvalidInput
 
 
 class PlannerParams(BaseModel):
-    """Base of every planner's parameter model (unknown keys are refused)."""
+    """Base of every planner's parameter model.
 
-    model_config = ConfigDict(extra="forbid")
+    Unknown keys are refused, and values are taken strictly: ``true`` is not the number 1,
+    nor ``"2"`` the number 2 (an integer is still a valid float).
+    """
+
+    model_config = ConfigDict(extra="forbid", strict=True)
 
 
 @dataclass(frozen=True)
@@ -43,7 +47,8 @@ class PlannerSpec:
         except ValidationError as error:
             detail = error.errors(include_url=False)[0]
             where = ".".join(str(p) for p in detail["loc"])
-            raise InvalidInput(f"params.{self.id}" + (f".{where}" if where else ""), detail["msg"]) from None
+            reason = detail["msg"].removeprefix("Value error, ")  # a validator's own words, as written
+            raise InvalidInput(f"params.{self.id}" + (f".{where}" if where else ""), reason) from None
 
     def describe(self) -> dict:
         return {
