@@ -273,19 +273,9 @@ def test_bad_params_name_the_planner_and_field():
     assert refusal("wpn", {"bogus": 1}) == ("params.wpn.bogus", "Extra inputs are not permitted")
     assert refusal("wpn", {"order": ["+x", "-x", "+y", "-y", "+theta", "up"]}) == (
         "params.wpn.order.5", "Input should be '+x', '-x', '+y', '-y', '+theta' or '-theta'")
-    with pytest.raises(InvalidInput) as info:  # a move twice: refused at the latest when the order is used
-        get_planner("wpn").parse_params({"order": ["+x", "+x", "+y", "-y", "+theta", "-theta"]}).order_array()
-    assert info.value.field.endswith("order") and "each of the six moves exactly once" in info.value.reason
-
-
-@pytest.mark.xfail(strict=True, reason="backend bug: a repeated move passes parse_params and validate_plan; "
-                                       "order_array() refuses it at run time as 'params.order', without the planner")
-def test_a_repeated_move_is_refused_with_the_other_bad_params():
-    from planlab.core.errors import InvalidInput
-
-    with pytest.raises(InvalidInput) as info:
-        get_planner("wpn").parse_params({"order": ["+x", "+x", "+y", "-y", "+theta", "-theta"]})
-    assert info.value.field == "params.wpn.order"
+    # a move twice: refused when the params are parsed, so before any job is accepted
+    assert refusal("wpn", {"order": ["+x", "+x", "+y", "-y", "+theta", "-theta"]}) == (
+        "params.wpn.order", "must name each of the six moves exactly once")
 
 
 def test_survey_square_point_robot_shortest_path():
