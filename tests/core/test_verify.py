@@ -6,7 +6,7 @@ import math
 
 from planlab.core.environment import parse_environment
 from planlab.core.geometry import VERIFY_EPSILON
-from planlab.core.verify import verify
+from planlab.core.verify import PathVerifier, verify
 
 BAR = {"kind": "polygon", "footprint": [[-3, -0.25], [3, -0.25], [3, 0.25], [-3, 0.25]], "margin": 0.2}
 
@@ -151,3 +151,76 @@ def test_a_disc_robot_keeps_its_margin_on_any_heading():
     r = 0.5 / math.sqrt(2)
     assert verify(env, [[9.5 - r - 3, 14 + r - 3, 0], [9.5 - r + 3, 14 + r + 3, 0]]).ok
     assert not verify(env, [[9.5 - r - 3 + 3e-6, 14 + r - 3 - 3e-6, 0], [9.5 - r + 3 + 3e-6, 14 + r + 3 - 3e-6, 0]]).ok
+
+
+# --------------------------------------------------------------------------- sweeps, not poses (issue 9)
+# Each move below has both end poses free and collides only on its way: a verifier that checks
+# the poses alone (or the two ends of a translation) passes them, and must not.
+
+SHEET_Y = [{"id": "shelf", "polygon": [[8, 9.95], [12, 9.95], [12, 10.05], [8, 10.05]]}]
+
+
+def test_a_translation_across_a_thin_sheet_fails_though_both_end_poses_are_free():
+    env = env_with(SHEET_Y)
+    a, b = [10, 8, 0], [10, 12, 0]  # the bar (half-height 0.25, margin 0.2) 1.5 below, then 1.5 above the sheet
+    verifier = PathVerifier(env)
+    assert verifier.verify([a]).ok and verifier.verify([b]).ok
+    assert verifier.verify([a, b]).failure == {"move": 0, "from": a, "to": b, "hits": 'obstacles[0] (id "shelf")'}
+    assert verifier.collision(verifier.swept(a, b)) == 'obstacles[0] (id "shelf")'
+    # the same move cut into collinear parts whose every configuration is free is one run, reported whole
+    parts = [a, [10, 8.5, 0], [10, 11.5, 0], b]
+    assert all(verifier.verify([q]).ok for q in parts)
+    assert verifier.verify(parts).failure == {"move": 0, "from": a, "to": b, "hits": 'obstacles[0] (id "shelf")'}
+    # and beside the sheet the same move is free: the failure is the sheet's, not the move's length
+    assert verifier.verify([[4.5, 8, 0], [4.5, 12, 0]]).ok
+
+
+def test_a_point_crossing_a_thin_wall_fails_though_both_end_points_are_free():
+    env = env_with(THIN_WALL, robot={"kind": "point"})
+    verifier = PathVerifier(env)
+    a, b = [9.9, 10, 0], [10.1, 10, 0]  # 0.05 either side of a wall 0.1 thick
+    assert verifier.verify([a]).ok and verifier.verify([b]).ok
+    assert verifier.verify([a, b]).failure["hits"] == 'obstacles[0] (id "sheet")'
+    assert verifier.collision(verifier.swept(a, b)) == 'obstacles[0] (id "sheet")'
+    # and a disc robot whose disc clears the wall at both ends
+    disc = PathVerifier(env_with(THIN_WALL, robot={"kind": "point", "margin": 0.3}))
+    a, b = [9.5, 10, 0], [10.5, 10, 0]
+    assert disc.verify([a]).ok and disc.verify([b]).ok
+    assert disc.verify([a, b]).failure["hits"] == 'obstacles[0] (id "sheet")'
+    assert disc.collision(disc.swept(a, b)) == 'obstacles[0] (id "sheet")'
+
+
+SQUARE = {"kind": "polygon", "footprint": [[-1, -1], [1, -1], [1, 1], [-1, 1]], "margin": 0.1}
+#: A nub 0.25 right of the square's right side at 0° and 90°, inside the corner's reach (√2) at 45°.
+NUB = [{"id": "nub", "polygon": [[11.25, 9.95], [11.35, 9.95], [11.35, 10.05], [11.25, 10.05]]}]
+
+
+def test_a_rotation_that_clips_a_corner_only_mid_turn_fails_though_both_end_poses_are_free():
+    env = env_with(NUB, robot=SQUARE)
+    verifier = PathVerifier(env)
+    a, b = [10, 10, 0], [10, 10, 90]
+    assert verifier.verify([a]).ok and verifier.verify([b]).ok
+    assert not verifier.verify([[10, 10, 45]]).ok  # the pose half-way through the turn is the one that hits
+    assert verifier.verify([a, b]).failure == {"move": 0, "from": a, "to": b, "hits": 'obstacles[0] (id "nub")'}
+    assert verifier.verify([b, a]).failure["hits"] == 'obstacles[0] (id "nub")'  # turning back the same way
+    assert verifier.collision(verifier.swept(a, b)) == 'obstacles[0] (id "nub")'
+    # one 10° step across 45°, the nub where the corner's tip passes 0.003 inside the margin at 45° and
+    # stays 0.1024 away at 40° and 50°: only the middle of the step reaches it
+    x = 10 + math.sqrt(2) + 0.1 - 0.003
+    close = PathVerifier(env_with([{"id": "nub", "polygon": [[x, 9.95], [x + 0.1, 9.95], [x + 0.1, 10.05], [x, 10.05]]}],
+                                  robot=SQUARE))
+    assert close.verify([[10, 10, 40]]).ok and close.verify([[10, 10, 50]]).ok and not close.verify([[10, 10, 45]]).ok
+    assert close.verify([[10, 10, 40], [10, 10, 50]]).failure["hits"] == 'obstacles[0] (id "nub")'
+    # the nub moved out of the corner's reach (√2 + the margin): the same turn is free
+    far = [{"id": "nub", "polygon": [[11.6, 9.95], [11.7, 9.95], [11.7, 10.05], [11.6, 10.05]]}]
+    assert verify(env_with(far, robot=SQUARE), [a, b]).ok
+
+
+def test_a_rotation_through_zero_degrees_clips_what_only_the_mid_turn_pose_reaches():
+    # the bar's right end (x 13 at 0°) passes 0.1 from a post at x 13.1 only near 0°; at ±10° it is 0.29 away
+    env = env_with([{"id": "post", "polygon": [[13.1, 9.95], [13.2, 9.95], [13.2, 10.05], [13.1, 10.05]]}])
+    verifier = PathVerifier(env)
+    a, b = [10, 10, 350], [10, 10, 10]  # the short way round: +20° through 0°
+    assert verifier.verify([a]).ok and verifier.verify([b]).ok and not verifier.verify([[10, 10, 0]]).ok
+    assert verifier.verify([a, b]).failure == {"move": 0, "from": a, "to": b, "hits": 'obstacles[0] (id "post")'}
+    assert verifier.collision(verifier.swept(a, b)) == 'obstacles[0] (id "post")'
