@@ -6,10 +6,15 @@ tests/faults/test_processes.py, database faults in tests/faults/test_database.py
 
 from __future__ import annotations
 
+import os
+import signal
 import time
+from datetime import datetime, timezone
 
 import httpx
 import pytest
+
+from planlab.planners import PLANNERS
 
 from apitools import SMALL_GRID, slow_job, small_env
 
@@ -19,6 +24,14 @@ def _wait_running(client, job_id: str, timeout: float = 60.0) -> None:
     while client.job(job_id)["status"] == "queued":
         assert time.monotonic() < deadline, "job never started"
         time.sleep(0.05)
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    return True
 
 
 def test_job_over_its_time_limit_is_stopped(make_server):
@@ -57,14 +70,36 @@ def test_no_workers_is_503(make_server):
     assert httpx.get(f"{server.url}/jobs").json()["total"] == 0  # a refused job leaves no row
 
 
-@pytest.mark.parametrize("signal_name", ["SIGTERM"])
+@pytest.mark.parametrize("signal_name", ["SIGTERM", "SIGINT"])  # what docker/systemd send, and Ctrl-C
 def test_graceful_stop_and_restart_keeps_stored_data(make_server, signal_name):
     server = make_server(PLANLAB_WORKERS="1").start()
     with server.client() as client:
         stored = client.upload_environment(small_env(name="kept"))
         job = client.wait(client.submit(planners=["rg"], environment_id=stored["id"], grid=SMALL_GRID)["id"])
-    server.stop()
+        assert job["status"] == "succeeded"
+        unfinished = client.submit(**slow_job(queries=3))  # runs for seconds: the signal comes in the middle
+        _wait_running(client, unfinished["id"])
+        workers = server.worker_pids()
+        assert workers
+    sent = getattr(signal, signal_name)
+    server.process.send_signal(sent)
+    # uvicorn shuts down (the app's lifespan stops the service and its pool), then re-raises
+    # the signal; where the signal is ignored (a background job's SIGINT) it exits 0.
+    assert server.process.wait(timeout=30) in (-sent, 0)
+    log = server.log.read_text()
+    assert "Application shutdown complete." in log and "Traceback" not in log, log[-3000:]
+    deadline = time.monotonic() + 10
+    while any(_alive(pid) for pid in workers):  # the pool went with it
+        assert time.monotonic() < deadline, f"workers {workers} outlived the server"
+        time.sleep(0.1)
+    restarted = datetime.now(timezone.utc)
     server.start()
     with server.client() as client:
         assert client.get_environment(stored["id"])["name"] == "kept"
         assert client.result(job["id"])["results"][0]["found"]
+        assert client.job(job["id"])["finished_at"] == job["finished_at"]  # an ended job is not run again
+        # the job the signal interrupted is run again after the restart, to its end
+        final = client.wait(unfinished["id"], timeout=120)
+        assert final["status"] == "succeeded", final["error"]
+        assert datetime.fromisoformat(final["started_at"]) >= restarted
+        assert len(client.result(unfinished["id"])["results"]) == 3 * len(PLANNERS)
