@@ -17,8 +17,8 @@ What an edge means (:mod:`planlab.core.cspace`, ``mode="exact"``):
   of an obstacle or the bounds.
 
 The thin-wall tests put a wall across one edge at offsets covering the whole cell-to-cell
-segment (every 1/8 of the half-segment on either side of its midpoint, the last one 1/8 of
-a segment from an end centre) on both axes and for a box and a point, and require the grid
+segment (every 1/8 of the half-segment on either side of its midpoint, out to 1/8 of a
+half-segment from each end centre) on both axes and for a box and a point, and require the grid
 to be *exactly* the expected one: every voxel free, the crossed edges blocked and nothing
 else.  The exhaustive tests take every +x, +y and +θ edge of small grids: each free one is
 free for the independent verifier (:mod:`planlab.core.verify`, exact geometry, no grid
@@ -109,14 +109,16 @@ def test_a_thin_wall_anywhere_along_a_move_blocks_exactly_that_move(robot, axis)
             assert verifier.verify([a, b]).failure["hits"] == 'obstacles[0] (id "wall")', (offset, a, b)
 
 
-def test_the_thin_walls_leave_each_end_pose_free_and_reach_the_last_eighth_of_the_move():
-    """The walls are where the docstring says: the outermost ones are nearer an end centre than the
-    midpoint, and even there the robot at the end centre keeps its margin (the voxel is free)."""
+def test_the_thin_walls_leave_both_end_poses_free_and_reach_where_a_shorter_check_would_not_look():
+    """The walls are placed as the docstring says: even the outermost leaves the robot at the end
+    centre its margin (the grids above show those voxels free), and several lie wholly outside the
+    middle half of the move, grown robot included: a check over only that half misses them."""
     for robot in (BOX, POINT):
-        reach = 0.0 if robot is POINT else math.hypot(0.1, 0.06) + 0.03 * CIRCUMSCRIBED  # farthest the grown box reaches
-        nearest = min(HALF - abs(o) * HALF for o in OFFSETS) - WALL_THICKNESS / 2
-        assert nearest > reach  # so the voxels at both ends stay free, as the exact grids above show
-        assert max(abs(o) for o in OFFSETS) * HALF > HALF * 3 / 4  # a check over less than the segment misses them
+        reach = 0.0 if robot is POINT else math.hypot(0.1, 0.06) + 0.03 * CIRCUMSCRIBED  # the grown box's radius
+        nearest_end = min(HALF - abs(o) * HALF for o in OFFSETS) - WALL_THICKNESS / 2
+        assert nearest_end > reach
+        outside_middle_half = [o for o in OFFSETS if abs(o) * HALF - WALL_THICKNESS / 2 - reach > HALF / 2]
+        assert len(outside_middle_half) >= 6, outside_middle_half
 
 
 def test_the_thin_wall_in_the_audit_is_not_walked_through():

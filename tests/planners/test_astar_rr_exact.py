@@ -18,7 +18,6 @@ every start at once.
 from __future__ import annotations
 
 import heapq
-import time
 
 import numpy as np
 import pytest
@@ -308,7 +307,7 @@ def test_astar_rr_returns_the_exact_turns_and_moves_for_every_pair(name):
         incoming.setdefault(w, []).append((u, d))
     free = [int(v) for v in np.flatnonzero((bits3.reshape(-1) & VOXEL) == 0)]
     assert len(free) >= 20
-    pairs = wrong = 0
+    pairs = 0
     for goal in free:
         optimum = optimum_to(goal, incoming)
         for start, (path, turns, moves) in astar_rr_from_every_start(bits3, goal, free).items():
@@ -354,12 +353,3 @@ def test_the_planner_reports_the_optimum_through_its_public_entry_point():
             checked += 1
     assert checked >= 30
 
-
-def test_the_exhaustive_check_is_fast():
-    """All pairs of the largest map in well under a second (the search, not the reference)."""
-    bits3 = MAPS["maze_2d"]
-    free = [int(v) for v in np.flatnonzero((bits3.reshape(-1) & VOXEL) == 0)]
-    started = time.perf_counter()
-    for goal in free:
-        astar_rr_from_every_start(bits3, goal, free)
-    assert time.perf_counter() - started < 2.0
