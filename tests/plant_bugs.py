@@ -27,8 +27,12 @@ directory.  A small pytest plugin records which files the ``planlab`` modules an
 were loaded from, and the run counts only if all of them lie in the copy.  First a copy
 without a plant runs all the tests, which must pass.
 
-Exit status 0 when the clean copy passes and every plant is caught; 1 otherwise.
-Run from anywhere: ``python tests/plant_bugs.py [--plant NAME ...] [--all] [--keep] [-v]``.
+``--head`` copies the commit HEAD instead (``git archive``), leaving out uncommitted edits of
+the working tree (other people's work in progress, say).
+
+Exit status 0 when the clean copy passes and every plant is caught; 1 otherwise; 2 when the
+script itself cannot do its work (a plant's text not found, planlab imported from elsewhere).
+Run from anywhere: ``python tests/plant_bugs.py [--plant NAME ...] [--all] [--head] [--keep] [-v]``.
 """
 
 from __future__ import annotations
@@ -156,6 +160,19 @@ def tracked_files(root: Path) -> list[str]:
     return [n for n in names if "__pycache__" not in n.split("/") and not n.endswith((".nbi", ".nbc", ".pyc"))]
 
 
+def copy_head(root: Path, target: Path) -> int:
+    """The files of the commit HEAD (``git archive``), without the working tree's changes."""
+    import io
+    import tarfile
+
+    archive = subprocess.run(["git", "archive", "--format=tar", "HEAD"], cwd=root, check=True, capture_output=True).stdout
+    target.mkdir(parents=True, exist_ok=True)
+    with tarfile.open(fileobj=io.BytesIO(archive)) as tar:
+        members = [m for m in tar.getmembers() if m.isfile() and "__pycache__" not in m.name.split("/")]
+        tar.extractall(target, members=members, filter="data")
+    return len(members)
+
+
 def copy_tree(root: Path, target: Path) -> int:
     count = 0
     for name in tracked_files(root):
@@ -250,10 +267,10 @@ def one_run(label: str, plant: Plant | None, tests: tuple[str, ...], args) -> Ou
     scratch = Path(tempfile.mkdtemp(prefix=f"planlab-plant-{label}-"))
     tree = scratch / "repo"
     try:
-        copied = copy_tree(ROOT, tree)
+        copied = copy_head(ROOT, tree) if args.head else copy_tree(ROOT, tree)
         if plant is not None:
             apply(plant, tree)
-        print(f"[{label}] {copied} files copied to {tree}" + (f"; planted in {plant.path}" if plant else "; no plant"),
+        print(f"[{label}] {copied} files {'of HEAD' if args.head else 'of the working tree'} copied to {tree}" + (f"; planted in {plant.path}" if plant else "; no plant"),
               flush=True)
         outcome = run_tests(tree, scratch, tests, args.python, args.verbose)
         outcome.label = label
@@ -276,6 +293,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--all", action="store_true", help="also the variants planted elsewhere")
     parser.add_argument("--no-clean", action="store_true", help="skip the run of the unplanted copy")
     parser.add_argument("--list", action="store_true", help="list the plants and exit")
+    parser.add_argument("--head", action="store_true",
+                        help="copy the commit HEAD instead of the working tree (others' uncommitted edits left out)")
     parser.add_argument("--keep", action="store_true", help="keep the temporary copies")
     parser.add_argument("-v", "--verbose", action="store_true", help="show pytest's output")
     parser.add_argument("--python", type=Path, default=DEFAULT_PYTHON if DEFAULT_PYTHON.exists() else Path(sys.executable),
@@ -287,8 +306,8 @@ def main(argv: list[str] | None = None) -> int:
             print(f"{p.name:22} {p.path}: {p.description}{' [variant]' if p.variant else ''}\n{'':22} tests: {', '.join(p.tests)}")
         return 0
     chosen = [p for p in PLANTS if (p.name in args.plant if args.plant else (args.all or not p.variant))]
-    for p in chosen:  # every plant's text must be in the working tree before anything runs
-        apply(p, _scratch_copy_of(p.path))
+    for p in chosen:  # every plant's text must be in the source before anything runs
+        apply(p, _scratch_copy_of(p.path, args.head))
     rows = []
     ok = True
     if not args.no_clean:
@@ -319,15 +338,19 @@ def main(argv: list[str] | None = None) -> int:
             for test in outcome.failed:
                 print(f"  {'':22}   failed: {test}")
     clean = "" if args.no_clean else ", the clean copy passes"
-    print(f"all {len(chosen)} plants caught{clean}" if ok else "FAILURE: a plant was not caught, or the clean copy fails")
+    print(f"all {len(chosen)} plant{'s' if len(chosen) != 1 else ''} caught{clean}" if ok else "FAILURE: a plant was not caught, or the clean copy fails")
     return 0 if ok else 1
 
 
-def _scratch_copy_of(relative: str) -> Path:
-    """A temporary tree holding only ``relative`` from the working tree (to check a plant's text early)."""
+def _scratch_copy_of(relative: str, head: bool) -> Path:
+    """A temporary tree holding only ``relative`` (from HEAD or the working tree), to check a plant's text early."""
     scratch = Path(tempfile.mkdtemp(prefix="planlab-plant-check-"))
     (scratch / relative).parent.mkdir(parents=True, exist_ok=True)
-    shutil.copy2(ROOT / relative, scratch / relative)
+    if head:
+        content = subprocess.run(["git", "show", f"HEAD:{relative}"], cwd=ROOT, check=True, capture_output=True).stdout
+        (scratch / relative).write_bytes(content)
+    else:
+        shutil.copy2(ROOT / relative, scratch / relative)
     import atexit
 
     atexit.register(shutil.rmtree, scratch, True)
