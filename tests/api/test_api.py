@@ -4,15 +4,22 @@ from __future__ import annotations
 
 import json
 import os
+import threading
+import time
 
 import httpx
 import pytest
+import uvicorn
 
-from planlab.client import ApiError
+from planlab.api import create_app
+from planlab.client import ApiError, Client
+from planlab.core.environment import parse_environment
 from planlab.planners import PLANNERS
+from planlab.service import Service, Settings
+from planlab.service import tasks as task_functions
 from planlab.service.executors.local import WORKER_NICENESS
 
-from apitools import SMALL_ENV, SMALL_GRID, slow_job, small_env
+from apitools import ROOT, SMALL_ENV, SMALL_GRID, free_port, slow_job, small_env
 
 
 def test_health_and_readiness(client):
@@ -44,10 +51,11 @@ def test_upload_json_answers_201_with_id_location_and_revision_1(server):
 
 
 def test_upload_file_json_and_geojson(client, tmp_path):
-    path = tmp_path / "../../etc/passwd.json"  # a hostile-looking name is only a name
     plain = tmp_path / "map.json"
     plain.write_text(json.dumps(small_env(name="from-file")))
-    assert client.upload_environment(plain)["name"] == "from-file"
+    stored = client.upload_environment(plain)
+    assert (stored["name"], stored["revision"]) == ("from-file", 1)
+    assert stored["environment"] == parse_environment(small_env(name="from-file")).to_json()
     collection = {
         "type": "FeatureCollection",
         "features": [{"type": "Feature", "properties": {"id": "block"},
@@ -55,13 +63,40 @@ def test_upload_file_json_and_geojson(client, tmp_path):
     }
     geo = tmp_path / "map.geojson"
     geo.write_text(json.dumps(collection))
-    try:
-        stored = client.upload_environment(geo)
-    except ApiError as error:  # a bare FeatureCollection has no bounds: refused with the field named
-        assert error.status == 422 and error.field
-    else:
-        assert len(stored["environment"]["obstacles"]) == 1
-    assert not path.exists()
+    # A bare FeatureCollection is a whole environment: its obstacles' bounding box grown by 5 % is
+    # the bounds, the robot is a point, the name "imported"; no start or goal.
+    stored = client.upload_environment(geo)
+    assert (stored["name"], stored["revision"]) == ("imported", 1)
+    environment = stored["environment"]
+    assert environment.pop("bounds") == pytest.approx([3.9, 3.9, 6.1, 6.1])
+    assert environment == {"name": "imported", "units": "m", "robot": {"kind": "point", "margin": 0.0},
+                           "obstacles": [{"id": "block", "polygon": [[4, 4], [6, 4], [6, 6], [4, 6], [4, 4]]}]}
+    assert client.get_environment(stored["id"])["environment"]["bounds"] == pytest.approx([3.9, 3.9, 6.1, 6.1])
+
+
+def test_an_uploaded_file_name_only_picks_the_format(server, tmp_path):
+    # Up to the root from any directory, then down to a place of this test's, which exists: a
+    # server that joined the name to a directory of its own would write the file there.
+    (tmp_path / "etc").mkdir()
+    target = tmp_path / "etc" / "passwd.json"
+    hostile = "../" * 32 + str(target).lstrip("/")
+    body = json.dumps(small_env(name="named-inside")).encode()
+    response = httpx.post(f"{server.url}/environments", files={"file": (hostile, body, "application/json")})
+    assert response.status_code == 201, response.text
+    stored = response.json()
+    # stored under a new id and the document's name: the file name is neither echoed nor kept
+    assert (stored["name"], stored["revision"]) == ("named-inside", 1)
+    assert stored["environment"] == parse_environment(small_env(name="named-inside")).to_json()
+    assert response.headers["Location"] == f"/environments/{stored['id']}" and "passwd" not in response.text
+    fetched = httpx.get(f"{server.url}/environments/{stored['id']}")
+    assert fetched.json() == stored and "passwd" not in fetched.text
+    # ... nor used as a path: nothing written where it points, nor under its last part in the data directory
+    assert (server.data_dir / hostile).resolve() == (ROOT / hostile).resolve() == target
+    assert not target.exists() and list((tmp_path / "etc").iterdir()) == []
+    assert [path for path in server.data_dir.rglob("*") if "passwd" in path.name] == []
+    # the suffix is what counts: the same hostile path with another one is refused
+    refused = httpx.post(f"{server.url}/environments", files={"file": (hostile[:-len(".json")], body, "application/json")})
+    assert refused.status_code == 422 and refused.json()["error"]["field"] == "file"
 
 
 def test_upload_with_other_suffix_is_refused(server, tmp_path):
@@ -164,12 +199,81 @@ def test_several_queries_give_one_entry_per_query_and_planner_and_the_cache_hits
     assert client.result(second["id"])["cache"] == "hit"
 
 
-def test_job_keeps_the_revision_it_ran_on(client, stored_env):
-    job = client.wait(client.submit(planners=["wpn"], environment_id=stored_env["id"], grid=SMALL_GRID)["id"])
-    client.update_environment(stored_env["id"], small_env(name="moved", goal=[18, 2, 0]))
-    assert job["environment_revision"] == 1
-    assert client.job(job["id"])["environment_revision"] == 1
-    assert client.result(job["id"])["environment"] == SMALL_ENV["name"]
+class HeldPool:
+    """An executor that holds the work submitted to it until the test releases it, then runs it here."""
+
+    kind = "local"
+
+    def __init__(self):
+        self.events = None
+        self.held: list[tuple[str, list]] = []
+
+    def start(self, events) -> None:
+        self.events = events
+
+    def submit(self, job_id, tasks, urgent=False) -> None:
+        self.held.append((job_id, tasks))
+
+    def release(self) -> None:
+        """Run every held job to its end, as a worker would (started, progress, task_done)."""
+        work, self.held = self.held, []
+        for job_id, tasks in work:
+            self.events.started(job_id)
+            for index, (name, payload) in enumerate(tasks):
+                progress = lambda fraction, message, index=index: self.events.progress(job_id, index, fraction, message)
+                self.events.task_done(job_id, index, task_functions.run(name, payload, progress))
+
+    def cancel(self, job_id) -> None:
+        self.held = [(held_id, tasks) for held_id, tasks in self.held if held_id != job_id]
+
+    def status(self) -> dict:
+        return {"kind": self.kind, "workers": 1}
+
+    def shutdown(self) -> None:
+        pass
+
+
+@pytest.fixture
+def held(tmp_path):
+    """The API served from a thread of this process over a :class:`HeldPool`: (a client of it, the pool)."""
+    pool = HeldPool()
+    app = create_app(service=Service(Settings(data_dir=tmp_path / "held"), executor=pool))
+    running = uvicorn.Server(uvicorn.Config(app, host="127.0.0.1", port=free_port(), log_level="warning"))
+    thread = threading.Thread(target=running.run, name="held-api", daemon=True)
+    thread.start()
+    deadline = time.monotonic() + 30
+    while not running.started:
+        assert thread.is_alive() and time.monotonic() < deadline, "the in-process API did not start"
+        time.sleep(0.02)
+    try:
+        with Client(f"http://127.0.0.1:{running.config.port}") as api:
+            yield api, pool
+    finally:
+        running.should_exit = True
+        thread.join(timeout=30)
+
+
+def test_job_keeps_the_revision_it_was_submitted_on(held):
+    api, pool = held
+    env = api.upload_environment(small_env())
+    job = api.submit(planners=["astar_c"], environment_id=env["id"], grid=SMALL_GRID)
+    assert (job["status"], job["environment_revision"]) == ("queued", 1)
+    # edited while the job waits in the queue: the goal moves
+    assert api.update_environment(env["id"], small_env(name="moved", goal=[18, 2, 0]), if_match=1)["revision"] == 2
+    assert (api.job(job["id"])["status"], api.job(job["id"])["environment_revision"]) == ("queued", 1)
+    pool.release()
+    final = api.job(job["id"])
+    assert (final["status"], final["environment_revision"]) == ("succeeded", 1), final["error"]
+    result = api.result(job["id"])
+    (entry,) = result["results"]
+    assert result["environment"] == SMALL_ENV["name"]
+    assert entry["found"] and entry["path"][-1] == pytest.approx(SMALL_ENV["goal"])  # the goal of revision 1
+    # a job submitted after the edit plans on revision 2
+    later = api.submit(planners=["astar_c"], environment_id=env["id"], grid=SMALL_GRID)
+    pool.release()
+    assert api.job(later["id"])["environment_revision"] == 2
+    result = api.result(later["id"])
+    assert result["environment"] == "moved" and result["results"][0]["path"][-1] == pytest.approx([18, 2, 0])
 
 
 def test_list_jobs_filters_by_status_and_environment(client, stored_env):
