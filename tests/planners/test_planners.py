@@ -21,7 +21,7 @@ from planlab.core.problem import make_problem
 from planlab.core.verify import PathVerifier
 from planlab.pipeline import plan_and_verify
 from planlab.planners import BOX_PUSHING, PLANNERS, get_planner
-from planlab.planners.wavefront_descent import privileged_layers
+from planlab.planners.box_pushing.wavefront_descent import privileged_layers
 
 GREEDY = ("wrn", "wpn", "tcmr", "tclv", "rg")
 
@@ -226,7 +226,7 @@ def test_no_path_is_a_result_with_a_reason():
         assert not result.found and "different free components" in result.reason
 
 
-#: Each planner's family and the parameters its schema offers (GET /planners serves these).
+#: Each box-pushing planner's family and the parameters its schema offers (GET /planners serves these).
 REGISTERED = {
     "wrn": ("wavefront_descent", {"order", "seed"}),
     "wpn": ("wavefront_descent", {"order"}),
@@ -239,23 +239,28 @@ REGISTERED = {
 
 
 def test_registry_describes_every_planner_with_a_schema():
-    assert list(BOX_PUSHING) == list(REGISTERED)  # the order of "all" (results, tables, the workbench)
-    assert set(PLANNERS) == set(REGISTERED)
-    for pid, spec in PLANNERS.items():
-        described = spec.describe()
+    assert list(BOX_PUSHING) == list(REGISTERED)  # the paper's planners, in the order of "all"
+    assert set(BOX_PUSHING) <= set(PLANNERS)
+    for pid in BOX_PUSHING:
+        described = PLANNERS[pid].describe()
         family, params = REGISTERED[pid]
-        assert set(described) == {"id", "title", "family", "paper", "section", "robot_kinds", "optimises",
-                                  "params_schema"}, pid
         assert (described["id"], described["family"]) == (pid, family)
         assert described["title"].endswith(f"({pid.upper().replace('ASTAR_', 'A*')})"), described["title"]
         assert described["paper"] == "box-pushing-object-path-planner" and described["section"].startswith("4.")
         assert described["robot_kinds"] == ["point", "polygon"]
+        assert set(described["params_schema"]["properties"]) == params, pid
+    for pid, spec in PLANNERS.items():  # what every planner's description holds
+        described = spec.describe()
+        assert set(described) == {"id", "title", "family", "paper", "section", "robot_kinds", "optimises",
+                                  "params_schema"}, pid
+        assert described["id"] == pid and all(isinstance(described[key], str) and described[key]
+                                              for key in ("title", "family", "paper", "section", "optimises")), pid
+        assert described["robot_kinds"] and set(described["robot_kinds"]) <= {"point", "polygon"}, pid
         schema = described["params_schema"]
         assert schema == spec.params_model.model_json_schema() and json.loads(json.dumps(schema)) == schema
         assert schema["type"] == "object" and schema["additionalProperties"] is False, pid  # unknown keys refused
-        assert set(schema["properties"]) == params, pid
         defaults = spec.parse_params({})  # no params at all is valid, and gives the schema's defaults
-        for name, prop in schema["properties"].items():
+        for name, prop in schema.get("properties", {}).items():
             if "default" in prop:
                 assert getattr(defaults, name) == prop["default"], (pid, name)
 
