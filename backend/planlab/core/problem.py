@@ -21,8 +21,7 @@ from typing import Callable
 
 import numpy as np
 
-from .lattice import VOXEL
-from .search import wavefront
+from . import kernels
 from .cspace import CSpace
 from .environment import Environment, PolygonRobot, check_configuration
 from .errors import InvalidInput
@@ -40,11 +39,9 @@ def compute_goal_field(name: str, space: CSpace, goal_flat: int) -> np.ndarray:
     """
     grid = space.grid
     if name == "wavefront":
-        return wavefront(space.flat, goal_flat, grid.nt, grid.ny, grid.nx)
+        return kernels.wavefront(space.flat, goal_flat, grid.nt, grid.ny, grid.nx)
     if name == "links":
-        from ..planners.box_pushing.astar import link_distance  # moves to the family's prepare
-
-        return link_distance(space.flat, goal_flat, grid.nt, grid.ny, grid.nx)
+        return kernels.link_distance(space.flat, goal_flat, grid.nt, grid.ny, grid.nx)
     raise KeyError(f"unknown goal field {name!r}")
 
 
@@ -108,7 +105,7 @@ class Problem:
         """
         grid = self.space.grid
         for name, voxel in (("start", self.start_voxel), ("goal", self.goal_voxel)):
-            if self.space.bits[voxel] & VOXEL:
+            if self.space.bits[voxel] & kernels.VOXEL:
                 return (
                     f"the {name} voxel {list(voxel)} (centre {_fmt(grid.configuration_of(voxel))}) is blocked at "
                     f"resolution {grid.resolution:g} with {grid.nt} θ-layers; try a finer grid"
