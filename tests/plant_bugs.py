@@ -6,8 +6,8 @@ found that the tests did not reliably catch them.  This script replays the audit
 the tests written since:
 
 1. ``edge_half_segment`` — the +x translation edge is checked over half its segment
-   (``seg_x`` at ±h/2 in ``core/kernels.py``), caught by ``tests/core/test_edges_exhaustive.py``;
-2. ``astar_rr_seed_order`` — A*RR settles its seeds most-moves-first (``core/kernels.py``,
+   (``seg_x`` at ±h/2 in ``core/cspace_kernels.py``), caught by ``tests/core/test_edges_exhaustive.py``;
+2. ``astar_rr_seed_order`` — A*RR settles its seeds most-moves-first (``planners/box_pushing/astar.py``,
    ``astar_turns``), caught by ``tests/planners/test_astar_rr_exact.py``;
 3. ``verify_end_poses`` — the verifier's translation sweep reduced to the two end poses
    (``core/verify.py``), caught by ``tests/core/test_verify.py``;
@@ -68,7 +68,7 @@ PLANTS = [
     Plant(
         "edge_half_segment",
         "the +x translation edge checked over half its segment (seg_x at ±h/2)",
-        "backend/planlab/core/kernels.py",
+        "backend/planlab/core/cspace_kernels.py",
         "    seg_x = np.array([[-h, 0.0], [h, 0.0]])\n",
         "    seg_x = np.array([[-h / 2, 0.0], [h / 2, 0.0]])\n",
         ("tests/core/test_edges_exhaustive.py",),
@@ -76,7 +76,7 @@ PLANTS = [
     Plant(
         "astar_rr_seed_order",
         "A*RR settles its seeds most-moves-first (the tie-break on moves broken)",
-        "backend/planlab/core/kernels.py",
+        "backend/planlab/planners/box_pushing/astar.py",
         '        seeds = seeds[:n_seeds][np.argsort(moves_keys, kind="mergesort")]\n',
         '        seeds = seeds[:n_seeds][np.argsort(-moves_keys, kind="mergesort")]\n',
         ("tests/planners/test_astar_rr_exact.py",),
@@ -108,7 +108,7 @@ PLANTS = [
     Plant(
         "edge_y_half_segment",
         "the +y translation edge checked over half its segment (seg_y at ±h/2)",
-        "backend/planlab/core/kernels.py",
+        "backend/planlab/core/cspace_kernels.py",
         "    seg_y = np.array([[0.0, -h], [0.0, h]])\n",
         "    seg_y = np.array([[0.0, -h / 2], [0.0, h / 2]])\n",
         ("tests/core/test_edges_exhaustive.py",),

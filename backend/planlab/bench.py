@@ -71,10 +71,11 @@ def make_tasks(
 
 def draw_queries(space, rng: np.random.Generator, count: int, attempts: int = 50) -> list[tuple[Problem, float]]:
     """``count`` random (problem, wavefront ms) pairs whose start reaches the goal."""
-    from .core import kernels
+    from .core.lattice import VOXEL
+    from .core.search import wavefront
 
     grid = space.grid
-    free = np.flatnonzero((space.flat & kernels.VOXEL) == 0)
+    free = np.flatnonzero((space.flat & VOXEL) == 0)
     out: list[tuple[Problem, float]] = []
     if free.size < 2:
         return out
@@ -83,7 +84,7 @@ def draw_queries(space, rng: np.random.Generator, count: int, attempts: int = 50
         tries += 1
         goal = int(rng.choice(free))
         started = time.perf_counter()
-        dist = kernels.wavefront(space.flat, goal, grid.nt, grid.ny, grid.nx)
+        dist = wavefront(space.flat, goal, grid.nt, grid.ny, grid.nx)
         wave_ms = (time.perf_counter() - started) * 1000.0
         reachable = np.flatnonzero(dist > 0)
         if reachable.size == 0:

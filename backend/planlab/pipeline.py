@@ -38,12 +38,12 @@ from typing import Callable, Iterable, Sequence
 import numpy as np
 
 from .core import cspace as cspace_module
-from .core import kernels
 from .core.cspace import CSpace, CSpaceMode
 from .core.environment import Environment
 from .core.errors import InvalidInput
 from .core.geometry import obstacle_geometry
 from .core.grid import DEFAULT_MAX_VOXELS, Grid, make_grid
+from .core.lattice import VOXEL
 from .core.problem import Problem, compute_goal_field, make_problem
 from .core.result import PlanResult, Segment, not_found
 from .core.verify import PathVerifier
@@ -223,7 +223,7 @@ def _connect(space: CSpace, asked: Configuration, verifier: PathVerifier):
     candidates.sort()
     blocked = hit = None  # the nearest failure of each kind, for the reason
     for *_, voxel in candidates:
-        if space.bits[voxel] & kernels.VOXEL:
+        if space.bits[voxel] & VOXEL:
             blocked = blocked or f"its voxel {list(voxel)} is blocked at resolution {grid.resolution:g}"
             continue
         centre = grid.configuration_of(voxel)

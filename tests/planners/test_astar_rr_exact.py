@@ -5,7 +5,7 @@ The optimum is computed here, independently of the kernels, by a plain Dijkstra 
 ``(turns, moves)`` tuples), from the edge semantics of :mod:`planlab.core.kernels`:
 the move to the +x, +y or +θ neighbour is free iff its ``EDGE_*`` bit is clear, the
 −x, −y, −θ moves use the neighbour's bit, θ wraps, and the first move is free
-(:mod:`planlab.planners.astar`: "the cost is lexicographic — first the number of
+(:mod:`planlab.planners.box_pushing.astar`: "the cost is lexicographic — first the number of
 reconfigurations, then the number of moves as a tie-break").
 
 The maps are small and fixed (drawn by hand, or filled from a seeded generator once at

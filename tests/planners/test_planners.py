@@ -21,7 +21,7 @@ from planlab.core.problem import make_problem
 from planlab.core.verify import PathVerifier
 from planlab.pipeline import plan_and_verify
 from planlab.planners import BOX_PUSHING, PLANNERS, get_planner
-from planlab.planners.wavefront_descent import privileged_layers
+from planlab.planners.box_pushing.wavefront_descent import privileged_layers
 
 GREEDY = ("wrn", "wpn", "tcmr", "tclv", "rg")
 

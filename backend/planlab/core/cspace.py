@@ -54,7 +54,8 @@ from typing import Callable, Literal
 import numpy as np
 import shapely
 
-from . import kernels
+from .cspace_kernels import build_cspace_layers, close_edges
+from .lattice import VOXEL
 from .environment import Environment
 from .geometry import DISC_SIDES, convex_pieces, disc_polygon, footprint_pieces, footprint_radius, obstacle_geometry
 from .grid import Grid
@@ -64,7 +65,7 @@ CSpaceMode = Literal["exact", "paper"]
 
 @dataclass
 class CSpace:
-    """A built C-space: ``bits[theta, y, x]`` (see :mod:`planlab.core.kernels`) and its grid."""
+    """A built C-space: ``bits[theta, y, x]`` (see :mod:`planlab.core.lattice`) and its grid."""
 
     grid: Grid
     bits: np.ndarray
@@ -76,7 +77,7 @@ class CSpace:
     @property
     def occupancy(self) -> np.ndarray:
         """Boolean ``[theta, y, x]``: True where the configuration is in collision."""
-        return (self.bits & kernels.VOXEL).astype(bool)
+        return (self.bits & VOXEL).astype(bool)
 
     @property
     def flat(self) -> np.ndarray:
@@ -161,12 +162,12 @@ def build(
     rows = in_bbox = 0
     for k0 in range(0, grid.nt, chunk):
         k1 = min(k0 + chunk, grid.nt)
-        r, b = kernels.build_cspace_layers(bits, obs_pts, obs_off, fp_pts, fp_off, disc, disc_rot, bounds,
+        r, b = build_cspace_layers(bits, obs_pts, obs_off, fp_pts, fp_off, disc, disc_rot, bounds,
                                            grid.resolution, k0, k1, mode == "exact", stats)
         rows, in_bbox = rows + r, in_bbox + b
         if progress is not None:
             progress(k1 / grid.nt, f"built θ-layers {k1}/{grid.nt}")
-    kernels.close_edges(bits)
+    close_edges(bits)
     elapsed = (time.perf_counter() - started) * 1000.0
     info = {"voxels": grid.voxels, "obstacle_pieces": len(obs_off) - 1, "footprint_pieces": len(fp_off) - 1}
     if stats:

@@ -21,7 +21,8 @@ from typing import Callable
 
 import numpy as np
 
-from . import kernels
+from .lattice import VOXEL
+from .search import wavefront
 from .cspace import CSpace
 from .environment import Environment, PolygonRobot, check_configuration
 from .errors import InvalidInput
@@ -39,9 +40,11 @@ def compute_goal_field(name: str, space: CSpace, goal_flat: int) -> np.ndarray:
     """
     grid = space.grid
     if name == "wavefront":
-        return kernels.wavefront(space.flat, goal_flat, grid.nt, grid.ny, grid.nx)
+        return wavefront(space.flat, goal_flat, grid.nt, grid.ny, grid.nx)
     if name == "links":
-        return kernels.link_distance(space.flat, goal_flat, grid.nt, grid.ny, grid.nx)
+        from ..planners.box_pushing.astar import link_distance  # moves to the family's prepare
+
+        return link_distance(space.flat, goal_flat, grid.nt, grid.ny, grid.nx)
     raise KeyError(f"unknown goal field {name!r}")
 
 
@@ -105,7 +108,7 @@ class Problem:
         """
         grid = self.space.grid
         for name, voxel in (("start", self.start_voxel), ("goal", self.goal_voxel)):
-            if self.space.bits[voxel] & kernels.VOXEL:
+            if self.space.bits[voxel] & VOXEL:
                 return (
                     f"the {name} voxel {list(voxel)} (centre {_fmt(grid.configuration_of(voxel))}) is blocked at "
                     f"resolution {grid.resolution:g} with {grid.nt} θ-layers; try a finer grid"

@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, PrivateAttr
 
-from . import kernels
+from .lattice import directions_of
 from .cspace import CSpace
 from .grid import DIRECTIONS
 
@@ -101,7 +101,7 @@ def from_voxels(
     ys = grid.bounds[1] + (j + 0.5) * grid.resolution
     thetas = k * grid.theta_step_deg
     path = np.column_stack([xs, ys, thetas]).round(9).tolist()
-    directions = kernels.directions_of(voxels, nt, ny, nx)
+    directions = directions_of(voxels, nt, ny, nx)
     if np.any(directions < 0):
         raise AssertionError(f"{planner}: consecutive path voxels are not neighbours")
     segments: list[Segment] = []

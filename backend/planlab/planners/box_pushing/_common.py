@@ -7,8 +7,8 @@ from typing import Literal
 import numpy as np
 from pydantic import Field, field_validator
 
-from ..core.grid import DIRECTION_INDEX
-from .registry import PlannerParams
+from ...core.grid import DIRECTION_INDEX
+from ..registry import PlannerParams
 
 PAPER = "box-pushing-object-path-planner"
 Direction = Literal["+x", "-x", "+y", "-y", "+theta", "-theta"]

@@ -29,12 +29,114 @@ from __future__ import annotations
 import time
 
 import numpy as np
+from numba import njit
 from pydantic import Field
 
-from ..core import kernels
-from ..core.result import PlanResult, from_voxels, not_found
+from ...core.result import PlanResult, from_voxels, not_found
 from ._common import PAPER, OrderedParams, grid_args
-from .registry import PlannerSpec, register
+from ..registry import PlannerSpec, register
+from ...core.lattice import step
+
+
+# --------------------------------------------------------------------------- kernels
+
+
+@njit(cache=True)
+def descend(bits, dist, start, nt, ny, nx, order, randomise, seed):
+    """Follow the wavefront downhill from ``start`` (WPN; WRN when ``randomise``).
+
+    WPN takes the first decreasing neighbour in ``order``; WRN picks uniformly among
+    the decreasing neighbours with numba's generator seeded by ``seed``.
+    Returns the voxel sequence.
+    """
+    if randomise:
+        np.random.seed(seed)
+    length = dist[start]
+    path = np.empty(length + 1, dtype=np.int64)
+    path[0] = start
+    cur = start
+    candidates = np.empty(6, dtype=np.int64)
+    for n in range(1, length + 1):
+        count = 0
+        for o in range(order.shape[0]):
+            nb = step(cur, bits, order[o], nt, ny, nx)
+            if nb >= 0 and 0 <= dist[nb] < dist[cur]:
+                candidates[count] = nb
+                count += 1
+                if not randomise:
+                    break
+        if count == 0:
+            return path[:n]
+        cur = candidates[np.random.randint(count)] if randomise else candidates[0]
+        path[n] = cur
+    return path
+
+
+@njit(cache=True)
+def reach(bits, dist, cur, d, nt, ny, nx):
+    """The reaching measure: how many strictly decreasing free voxels follow ``cur`` along ``d``."""
+    count = 0
+    while True:
+        nb = step(cur, bits, d, nt, ny, nx)
+        if nb < 0 or not (0 <= dist[nb] < dist[cur]):
+            return count
+        count += 1
+        cur = nb
+
+
+@njit(cache=True)
+def reach_descent(bits, dist, start, nt, ny, nx, order, privileged, bonus):
+    """TCMR, and TCLV when some layer is ``privileged``.
+
+    At each turning point every decreasing direction is scored by its reach; a route
+    that runs through a privileged layer has its score multiplied by ``bonus``.  The
+    best-scoring route (first in ``order`` on ties) is followed to its end, or, for a
+    θ route scored with the bonus, to the first privileged layer it reaches, where
+    the measure is taken again.  Returns the voxel sequence.
+    """
+    plane = ny * nx
+    length = dist[start]
+    path = np.empty(length + 1, dtype=np.int64)
+    path[0] = start
+    n = 1
+    cur = start
+    while dist[cur] > 0:
+        best_d = -1
+        best_score = -1.0
+        best_len = 0
+        k = cur // plane
+        for o in range(order.shape[0]):
+            d = order[o]
+            r = reach(bits, dist, cur, d, nt, ny, nx)
+            if r == 0:
+                continue
+            score = float(r)
+            run = r
+            if d < 4:
+                if privileged[k]:
+                    score = r * bonus
+            else:
+                kk = k
+                for s in range(1, r + 1):
+                    kk = (kk + 1) % nt if d == 4 else (kk - 1 + nt) % nt
+                    if privileged[kk]:
+                        score = r * bonus
+                        run = s
+                        break
+            if score > best_score:
+                best_score = score
+                best_d = d
+                best_len = run
+        if best_d < 0:
+            break
+        for s in range(best_len):
+            cur = step(cur, bits, best_d, nt, ny, nx)
+            path[n] = cur
+            n += 1
+    return path[:n]
+
+
+# --------------------------------------------------------------------------- planners
 
 ROBOTS = ("point", "polygon")
 
@@ -69,7 +171,7 @@ def plan_wrn(problem, space, params: WrnParams) -> PlanResult:
     if reason := problem.unreachable_reason:
         return not_found("wrn", reason)
     bits, nt, ny, nx = grid_args(space)
-    voxels = kernels.descend(bits, problem.wavefront, problem.start_flat, nt, ny, nx, params.order_array(), True, params.seed)
+    voxels = descend(bits, problem.wavefront, problem.start_flat, nt, ny, nx, params.order_array(), True, params.seed)
     return _finish("wrn", space, voxels, started, len(voxels))
 
 
@@ -78,7 +180,7 @@ def plan_wpn(problem, space, params: WpnParams) -> PlanResult:
     if reason := problem.unreachable_reason:
         return not_found("wpn", reason)
     bits, nt, ny, nx = grid_args(space)
-    voxels = kernels.descend(bits, problem.wavefront, problem.start_flat, nt, ny, nx, params.order_array(), False, 0)
+    voxels = descend(bits, problem.wavefront, problem.start_flat, nt, ny, nx, params.order_array(), False, 0)
     return _finish("wpn", space, voxels, started, len(voxels))
 
 
@@ -95,7 +197,7 @@ def _reach_plan(planner_id, problem, space, params, privileged, bonus) -> PlanRe
     if reason := problem.unreachable_reason:
         return not_found(planner_id, reason)
     bits, nt, ny, nx = grid_args(space)
-    voxels = kernels.reach_descent(bits, problem.wavefront, problem.start_flat, nt, ny, nx, params.order_array(), privileged, bonus)
+    voxels = reach_descent(bits, problem.wavefront, problem.start_flat, nt, ny, nx, params.order_array(), privileged, bonus)
     return _finish(planner_id, space, voxels, started, len(voxels))
 
 
