@@ -8,13 +8,14 @@ Debian's ``/usr/bin/chromium`` driven by Playwright (never ``playwright install`
 
 from __future__ import annotations
 
+import contextlib
 import os
-import re
 import shutil
 import socket
 import subprocess
 import sys
 import tempfile
+from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
@@ -29,7 +30,21 @@ CHROMIUM_FLAGS = ["--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first
 SCREENSHOTS = Path(__file__).resolve().parents[2] / "out" / "screenshots"
 PLANLAB = str(Path(sys.executable).with_name("planlab"))
 
+#: Every read of the API by a test (a plan with wait_ms is the longest) answers within this or fails.
+CLIENT_TIMEOUT_S = 60.0
+#: No e2e test (setup, call and teardown) may run longer than this: a backstop (pytest-timeout) for a wait
+#: that has no bound of its own, such as a stalled stream or a page that stops answering. The slowest test
+#: (planlab serve builds a 200 x 200 x 72 C-space in a fresh pool) takes under a minute on an idle machine.
+TEST_TIMEOUT_S = 900
+
 pytestmark = pytest.mark.e2e
+
+
+def pytest_collection_modifyitems(items):
+    here = Path(__file__).resolve().parent
+    for item in items:
+        if here in Path(item.path).resolve().parents and item.get_closest_marker("timeout") is None:
+            item.add_marker(pytest.mark.timeout(TEST_TIMEOUT_S))
 
 
 def free_port() -> int:
@@ -39,12 +54,8 @@ def free_port() -> int:
 
 
 def api_command(port: int) -> list[str]:
-    """`planlab api`, or the same app through uvicorn while the subcommand is not wired yet."""
-    help_text = subprocess.run([PLANLAB, "--help"], capture_output=True, text=True).stdout
-    if re.search(r"[{,]api[,}]", help_text):
-        return [PLANLAB, "api", "--host", "127.0.0.1", "--port", str(port)]
-    return [sys.executable, "-m", "uvicorn", "--factory", "planlab.api:create_app", "--host", "127.0.0.1",
-            "--port", str(port)]
+    """The README's `planlab api [--host H] [--port P]`, through the venv's console script."""
+    return [PLANLAB, "api", "--host", "127.0.0.1", "--port", str(port)]
 
 
 class ApiProcess:
@@ -99,31 +110,70 @@ def chromium_path() -> str:
     return CHROMIUM
 
 
-@pytest.fixture(scope="session")
-def api():
+@contextlib.contextmanager
+def running_api(prefix: str = "planlab-e2e-", **settings: str) -> Iterator[ApiProcess]:
+    """`planlab api` on a data directory of its own (``settings``: extra PLANLAB_* variables), stopped afterwards."""
     if not Path(PLANLAB).exists():
         pytest.fail(f"the planlab console script is missing at {PLANLAB}")
-    data_dir = Path(tempfile.mkdtemp(prefix="planlab-e2e-"))
-    process = ApiProcess(data_dir)
-    process.start()
-    yield process
-    process.stop()
-    shutil.rmtree(data_dir, ignore_errors=True)
+    data_dir = Path(tempfile.mkdtemp(prefix=prefix))
+    process = ApiProcess(data_dir, **settings)
+    try:
+        process.start()
+        yield process
+    finally:
+        process.stop()
+        shutil.rmtree(data_dir, ignore_errors=True)
+
+
+@contextlib.contextmanager
+def running_workbench(api: ApiProcess):
+    from planlab_workbench import Workbench
+
+    bench = Workbench(api.url, port=free_port()).start()
+    try:
+        yield bench
+    finally:
+        bench.stop()
+
+
+@pytest.fixture(scope="session")
+def api():
+    """The API most modules share. A module whose tests depend on what the API holds (the gallery lists the
+    oldest environments, a restart) overrides api, client and workbench with ones of its own (stack())."""
+    with running_api() as process:
+        yield process
 
 
 @pytest.fixture(scope="session")
 def client(api):
-    with Client(api.url) as c:
+    with Client(api.url, timeout=CLIENT_TIMEOUT_S) as c:
         yield c
 
 
 @pytest.fixture(scope="session")
 def workbench(api):
-    from planlab_workbench import Workbench
+    with running_workbench(api) as bench:
+        yield bench
 
-    bench = Workbench(api.url, port=free_port()).start()
-    yield bench
-    bench.stop()
+
+def stack(prefix: str):
+    """Module fixtures ``api``, ``client``, ``workbench`` on an API process of the module's own."""
+    @pytest.fixture(scope="module")
+    def api():
+        with running_api(prefix) as process:
+            yield process
+
+    @pytest.fixture(scope="module")
+    def client(api):
+        with Client(api.url, timeout=CLIENT_TIMEOUT_S) as c:
+            yield c
+
+    @pytest.fixture(scope="module")
+    def workbench(api):
+        with running_workbench(api) as bench:
+            yield bench
+
+    return api, client, workbench
 
 
 @pytest.fixture(scope="session")
