@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import io
+import json
 import re
 import time
+import uuid
+from pathlib import Path
 
 import numpy as np
 from PIL import Image, ImageChops
-
 
 
 def wait_until(predicate, timeout: float = 30.0, interval: float = 0.1, message: str = "condition"):
@@ -175,3 +177,76 @@ def check_only(page, session, planners) -> None:
         else:
             box.uncheck()
     wait_until(lambda: sorted(session._checked_planners()) == sorted(planners), 30, message=f"only {planners} checked")
+
+
+def unique(name: str) -> str:
+    """``name`` with a random suffix: the test's own environment, which no other test (or earlier run) opens."""
+    return f"{name}-{uuid.uuid4().hex[:8]}"
+
+
+def open_folder(page, title: str, inside) -> None:
+    """Expand the GUI folder ``title`` unless it is already open (a click on its title toggles it): ``inside``
+    is a locator of something in it. The folder's tab must be the one shown."""
+    page.get_by_text(title, exact=True).wait_for()
+    if not inside.is_visible():
+        page.get_by_text(title, exact=True).click()
+    inside.wait_for()
+
+
+def _new_draft(session, previous, predicate, what: str):
+    def ready():
+        draft = session.draft
+        return draft if draft is not None and draft is not previous and draft.env_id and predicate(draft) else None
+    return wait_until(ready, OPEN_TIMEOUT_S, message=what)
+
+
+def upload_in_tab(page, session, document: dict, folder: Path):
+    """Store a fresh copy of ``document`` (give it a unique name) with the tab's upload button, which opens it
+    in the tab with everything reset (results, selection, layer): the tab's new draft."""
+    open_tab(page, "Environments")
+    path = folder / f"{document['name']}.json"
+    path.write_text(json.dumps(document))
+    previous = session.draft
+    with page.expect_file_chooser() as chooser:
+        page.get_by_role("button", name="Upload .json / .geojson").click()
+    chooser.value.set_files(str(path))
+    return _new_draft(session, previous, lambda d: d.environment.get("name") == document["name"],
+                      f"the upload of {document['name']} to open")
+
+
+def open_from_gallery(page, session, stored: dict):
+    """Open a stored environment (an API answer: id, name, revision) with its gallery button: the tab's new draft.
+    The gallery lists the oldest environments only: a module that relies on it has an API of its own."""
+    open_tab(page, "Environments")
+    previous = session.draft
+    page.get_by_role("button", name="Refresh gallery").click()
+    page.get_by_role("button", name=f"Open {stored['name']}", exact=True).click()
+    return _new_draft(session, previous, lambda d: d.env_id == stored["id"] and d.revision == stored["revision"]
+                      and not d.dirty, f"{stored['name']} to open from the gallery")
+
+
+def new_job(session, before: set[str], timeout: float = 30.0) -> str:
+    """The id of the job the tab follows that is not in ``before`` (the tab's jobs before the click)."""
+    return wait_until(lambda: next((job for job in session.job_updates if job not in before), None), timeout,
+                      message="the tab to follow a new job")
+
+
+def job_ended(session, job_id: str, status: str, timeout: float = 60.0) -> list[dict]:
+    """Wait until the tab has seen job ``job_id`` end; it must have ended ``status``: every update the tab showed."""
+    wait_until(lambda: any(u["status"] in ("succeeded", "failed", "cancelled") for u in session.job_updates[job_id]),
+               timeout, message=f"job {job_id} to end")
+    updates = session.job_updates[job_id]
+    assert updates[-1]["status"] == status, updates
+    return updates
+
+
+def plan_in_tab(page, session, planners, timeout: float = 120.0) -> dict:
+    """Click Plan with exactly ``planners`` checked (the Compare tab shown) and wait for that job's result on the tab."""
+    wait_until(lambda: session.job_id is None, timeout, message="the tab's previous plan to end")
+    check_only(page, session, planners)
+    before = set(session.job_updates)
+    page.get_by_role("button", name="Plan").click()
+    job_id = new_job(session, before)
+    job_ended(session, job_id, "succeeded", timeout)
+    return wait_until(lambda: (r := session.result) is not None and {e["planner"] for e in r["results"]} == set(planners)
+                      and session.job_id is None and r, timeout, message="the plan result on the tab")

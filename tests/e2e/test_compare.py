@@ -13,7 +13,7 @@ import pytest
 
 from planlab_workbench._compare import DEFAULT_PLANNERS
 
-from ._page import check_only, open_environment, open_page, open_tab, session_of, wait_until
+from ._page import check_only, open_environment, open_page, open_tab, plan_in_tab, session_of, wait_until
 from .test_workbench import ROOM
 
 pytestmark = pytest.mark.e2e
@@ -28,8 +28,16 @@ def compared(client):
 
 @pytest.fixture(scope="module")
 def tab(browser, workbench, compared):
+    """A tab the tests below share: each sets the planners it needs (nothing else of the tab changes)."""
     page, session = open_environment(browser, workbench, compared["id"])
-    open_tab(page, "Compare")
+    yield page, session
+    page.close()
+
+
+@pytest.fixture
+def new_tab(browser, workbench, compared):
+    """A tab of the test's own, as it opens."""
+    page, session = open_environment(browser, workbench, compared["id"])
     yield page, session
     page.close()
 
@@ -38,8 +46,9 @@ def _checked_in_browser(page, session) -> set[str]:
     return {planner for planner in session._planner_boxes if page.get_by_label(planner, exact=True).is_checked()}
 
 
-def test_a_tab_opens_with_the_papers_seven_checked_and_keeps_its_choice(tab, browser, workbench, compared):
-    page, session = tab
+def test_a_tab_opens_with_the_papers_seven_checked_and_keeps_its_choice(new_tab, browser, workbench, compared):
+    page, session = new_tab
+    open_tab(page, "Compare")
     wait_until(lambda: set(session._planner_boxes) >= set(DEFAULT_PLANNERS), 30, message="the planner list")
     assert _checked_in_browser(page, session) == set(DEFAULT_PLANNERS)
 
@@ -67,6 +76,8 @@ def test_a_tab_opens_with_the_papers_seven_checked_and_keeps_its_choice(tab, bro
 
 def test_plan_with_no_planner_checked_says_why(tab, screenshots):
     page, session = tab
+    open_tab(page, "Compare")
+    wait_until(lambda: session.job_id is None, 120, message="no plan running on the tab")  # (one would refuse a new Plan)
     check_only(page, session, ())
     before = set(session.job_updates)
     page.get_by_role("button", name="Plan").click()
@@ -79,10 +90,8 @@ def test_plan_with_no_planner_checked_says_why(tab, screenshots):
 def test_each_metrics_row_has_the_colour_of_its_path(tab, screenshots):
     page, session = tab
     planners = ("wpn", "astar_rr", "tcmr")
-    check_only(page, session, planners)
-    page.get_by_role("button", name="Plan").click()
-    wait_until(lambda: session.result is not None and {e["planner"] for e in session.result["results"]} == set(planners),
-               120, message="the plan result")
+    open_tab(page, "Compare")
+    plan_in_tab(page, session, planners)
     table = page.locator("table").filter(has_text="verified")
     table.wait_for()
     colours = {}

@@ -1,8 +1,10 @@
 """Managing environments in a real browser: create, upload, duplicate, rename, drag, present, delete.
 
-One page runs through the steps in order against the shared API process; every step
-is checked in the API (what a script would see) and in the tab's server-side state,
-and writes a screenshot to out/screenshots/.
+One page against an API of the module's own (the gallery lists the oldest environments,
+so its buttons depend on what else the API holds). Each test that works on an existing
+environment uploads one of its own and opens it from the gallery, so that the tests run
+alone or in any order; every step is checked in the API (what a script would see) and in
+the tab's server-side state, and writes a screenshot to out/screenshots/.
 """
 
 from __future__ import annotations
@@ -14,8 +16,10 @@ from shapely.geometry import Polygon
 
 from planlab.client import ApiError
 
-from ._page import (OPEN_TIMEOUT_S, canvas_png, changed_fraction, choose, click_world, drag, open_page, open_tab, session_of,
-                    set_text, set_vector, wait_for_camera, url_query, wait_for_layer, wait_until, world_to_screen)
+from ._page import (OPEN_TIMEOUT_S, canvas_png, changed_fraction, choose, click_world, drag, open_folder, open_from_gallery,
+                    open_page, open_tab, session_of, set_text, set_vector, url_query, wait_for_camera, wait_for_layer,
+                    wait_until, world_to_screen)
+from .conftest import stack
 from .test_workbench import ROOM
 
 pytestmark = pytest.mark.e2e
@@ -33,17 +37,27 @@ GEOJSON = {
 }
 
 
+api, client, workbench = stack("planlab-e2e-environments-")
+START = "e2e-envs-start"  # the module's first environment: no test changes or deletes it
+
+
 @pytest.fixture(scope="module")
 def tab(browser, workbench, client):
-    """A page of its own (the gallery then holds the environments of every module)."""
     known = set(workbench.sessions)
-    start = client.upload_environment({**ROOM, "name": "e2e-envs-start"})
+    start = client.upload_environment({**ROOM, "name": START})
     page = open_page(browser, f"{workbench.url}/?env={start['id']}")
     session = session_of(workbench, known)
     wait_until(lambda: session.draft is not None and session.draft.env_id == start["id"], OPEN_TIMEOUT_S,
                message="the start environment to open")
     yield page, session
     page.close()
+
+
+def _own(page, session, client, name: str, **changes) -> dict:
+    """A fresh copy of the room named ``name`` (unique), opened from the gallery: the API's answer."""
+    stored = client.upload_environment({**ROOM, "name": name, **changes})
+    open_from_gallery(page, session, stored)
+    return stored
 
 
 def _opened(session, predicate, what: str):
@@ -57,7 +71,7 @@ def _opened(session, predicate, what: str):
 def test_create_an_environment_from_name_and_bounds(tab, client, screenshots):
     page, session = tab
     open_tab(page, "Environments")
-    page.get_by_text("New", exact=True).click()
+    open_folder(page, "New", page.get_by_role("button", name="Create", exact=True))
     set_text(page, "New name", "e2e-created")
     set_vector(page, "Origin (x, y)", (10, 5))
     set_vector(page, "Size (w, h)", (80, 40))
@@ -71,7 +85,7 @@ def test_create_an_environment_from_name_and_bounds(tab, client, screenshots):
     assert stored["environment"]["bounds"] == [10, 5, 90, 45]
     assert stored["environment"]["obstacles"] == []
     wait_until(lambda: f"env={draft.env_id}" in url_query(page), 30, message="the shareable URL")
-    page.get_by_role("button", name="Open e2e-created").wait_for()
+    page.get_by_role("button", name="Open e2e-created", exact=True).wait_for()
     page.screenshot(path=str(screenshots / "10-create.png"))
 
 
@@ -98,44 +112,39 @@ def test_upload_a_file_with_the_upload_button(tab, client, tmp_path, screenshots
         assert Polygon(got["polygon"]).equals(Polygon(expected["polygon"])), got
     wait_until(lambda: session.view.shown["obstacles"] == len(obstacles), 30, message="the obstacles drawn")
     page.get_by_text("Uploaded", exact=True).first.wait_for()
-    page.get_by_role("button", name=f"Open {name}").wait_for()
+    page.get_by_role("button", name=f"Open {name}", exact=True).wait_for()
     page.screenshot(path=str(screenshots / f"11-upload-{path.suffix[1:]}.png"))
-
-
-def _open_in_gallery(page, session, name: str) -> str:
-    page.get_by_role("button", name=f"Open {name}", exact=True).click()
-    return _opened(session, lambda d: d.environment.get("name") == name, f"{name} to open").env_id
 
 
 def test_duplicate_stores_a_copy_and_opens_it(tab, client):
     page, session = tab
-    original = _open_in_gallery(page, session, "e2e-uploaded")
+    original = _own(page, session, client, "e2e-duplicated")["id"]
     page.get_by_role("button", name="Duplicate", exact=True).click()
     copy_id = _opened(session, lambda d: d.env_id != original, "the copy to open").env_id
     copy, source = client.get_environment(copy_id), client.get_environment(original)
-    assert copy["name"] == "e2e-uploaded-copy" and copy["revision"] == 1
+    assert copy["name"] == "e2e-duplicated-copy" and copy["revision"] == 1
     assert copy["environment"]["obstacles"] == source["environment"]["obstacles"]
-    assert source["name"] == "e2e-uploaded"  # the original is untouched
-    page.get_by_role("button", name="Open e2e-uploaded-copy").wait_for()
+    assert source["name"] == "e2e-duplicated" and source["revision"] == 1  # the original is untouched
+    page.get_by_role("button", name="Open e2e-duplicated-copy", exact=True).wait_for()
 
 
 def test_rename_writes_a_new_revision(tab, client, screenshots):
     page, session = tab
-    env_id = session.draft.env_id  # the copy
+    env_id = _own(page, session, client, "e2e-to-rename")["id"]
     set_text(page, "Name", "e2e-renamed")
     wait_until(lambda: session.gui_name.value == "e2e-renamed", 30, message="the name input")
     page.get_by_role("button", name="Rename", exact=True).click()
     wait_until(lambda: client.get_environment(env_id)["revision"] == 2, 30, message="revision 2 in the API")
     stored = client.get_environment(env_id)
     assert stored["name"] == "e2e-renamed" and stored["environment"]["name"] == "e2e-renamed"
-    page.get_by_role("button", name="Open e2e-renamed").wait_for()
-    assert page.get_by_role("button", name="Open e2e-uploaded-copy", exact=True).count() == 0
+    page.get_by_role("button", name="Open e2e-renamed", exact=True).wait_for()
+    assert page.get_by_role("button", name="Open e2e-to-rename", exact=True).count() == 0
     page.screenshot(path=str(screenshots / "12-rename.png"))
 
 
 def test_drag_an_obstacle_with_its_handle_and_save(tab, client, screenshots):
     page, session = tab
-    env_id = session.draft.env_id  # e2e-renamed: ROOM's obstacles, the pillar is [62..72] x [8..22]
+    env_id = _own(page, session, client, "e2e-dragged")["id"]  # ROOM's obstacles: the pillar is [62..72] x [8..22]
     open_tab(page, "Draw")
     wait_for_camera(session, (50, 30, 0))
     choose(page, "Mode", "Select")
@@ -153,16 +162,19 @@ def test_drag_an_obstacle_with_its_handle_and_save(tab, client, screenshots):
     assert changed_fraction(before, canvas_png(page)) > 0.002, "the canvas did not show the move"
     page.screenshot(path=str(screenshots / "13-drag.png"))
     page.get_by_role("button", name="Save").click()
-    wait_until(lambda: client.get_environment(env_id)["revision"] == 3, 30, message="revision 3 in the API")
+    wait_until(lambda: client.get_environment(env_id)["revision"] == 2, 30, message="revision 2 in the API")
     stored = client.get_environment(env_id)["environment"]
     assert stored["obstacles"][1]["id"] == "pillar" and stored["obstacles"][1]["polygon"] == moved
     assert stored["obstacles"][0] == ROOM["obstacles"][0]
-    choose(page, "Mode", "Draw obstacle")
 
 
-def test_present_mode_enlarges_labels_and_lines(tab, screenshots):
+def test_present_mode_enlarges_labels_and_lines(tab, client, screenshots):
     page, session = tab
+    _own(page, session, client, "e2e-presented")
     view = session.view
+    if session.gui_present.value:  # whatever an earlier test left: start from the normal view
+        page.get_by_label("Present", exact=True).uncheck()
+        wait_until(lambda: not session.gui_present.value, 30, message="present mode off")
     wait_until(lambda: view.node("/map/start/label") is not None, 30, message="the start label")
     wait_for_layer(session)
     normal = {"label": view.node("/map/start/label").font_screen_scale, "bounds": view.node("/map/bounds").thickness,
@@ -186,14 +198,13 @@ def test_present_mode_enlarges_labels_and_lines(tab, screenshots):
 
 def test_delete_removes_the_environment(tab, client, screenshots):
     page, session = tab
-    open_tab(page, "Environments")
-    env_id = session.draft.env_id  # e2e-renamed
+    env_id = _own(page, session, client, "e2e-deleted")["id"]
     page.get_by_role("button", name="Delete environment").click()
     with pytest.raises(ApiError) as missing:
         wait_until(lambda: client.get_environment(env_id) and False, 30, 0.3, "the deletion")
     assert missing.value.status == 404
     _opened(session, lambda d: d.env_id != env_id, "another environment to open")
-    page.get_by_role("button", name="Open e2e-uploaded", exact=True).wait_for()
-    assert page.get_by_role("button", name="Open e2e-renamed", exact=True).count() == 0
+    page.get_by_role("button", name=f"Open {START}", exact=True).wait_for()
+    assert page.get_by_role("button", name="Open e2e-deleted", exact=True).count() == 0
     assert env_id not in {item["id"] for item in client.list_environments(limit=500)["items"]}
     page.screenshot(path=str(screenshots / "15-delete.png"))
