@@ -4,8 +4,8 @@
 
 For each figure-11 map (environments/[a-e]-*.json) the C-space is built at
 ``--resolution`` / ``--theta``; ``--goals`` random free goal voxels (seeded) are
-drawn, and for each goal ``kernels.link_distance`` (new), ``kernels.link_distance_rays``
-(old) and ``kernels.wavefront`` are timed ``--repeats`` times, interleaved so that
+drawn, and for each goal ``box_astar.link_distance`` (new), ``box_astar.link_distance_rays``
+(old) and ``search.wavefront`` are timed ``--repeats`` times, interleaved so that
 load swings hit all three alike; a goal's figure is its fastest repeat, a map's the
 median over its goals.  The two link kernels' outputs are compared on every goal.
 
@@ -28,7 +28,10 @@ from pathlib import Path
 
 import numpy as np
 
-from planlab.core import kernels
+from planlab.planners.box_pushing import astar as box_astar
+from planlab.core import cspace_kernels
+from planlab.core import lattice
+from planlab.core import search
 from planlab.core.cspace import build
 from planlab.core.environment import load_environment
 from planlab.core.grid import make_grid
@@ -45,9 +48,9 @@ def timed(fn, *args) -> tuple[float, np.ndarray]:
 
 def warm_up() -> None:
     bits = np.zeros((2, 2, 2), dtype=np.uint8)
-    kernels.close_edges(bits)
+    cspace_kernels.close_edges(bits)
     flat = bits.reshape(-1)
-    for fn in (kernels.link_distance, kernels.link_distance_rays, kernels.wavefront):
+    for fn in (box_astar.link_distance, box_astar.link_distance_rays, search.wavefront):
         fn(flat, 0, 2, 2, 2)
 
 
@@ -57,7 +60,7 @@ def measure_map(path: Path, resolution: float, theta: int, goals: int, repeats: 
     space = build(env, grid)
     flat = space.flat
     nt, ny, nx = grid.shape
-    free = np.flatnonzero((flat & kernels.VOXEL) == 0)
+    free = np.flatnonzero((flat & lattice.VOXEL) == 0)
     chosen = rng.choice(free, size=min(goals, free.size), replace=False)
     new_ms, old_ms, wave_ms = [], [], []
     identical = True
@@ -65,9 +68,9 @@ def measure_map(path: Path, resolution: float, theta: int, goals: int, repeats: 
         goal = int(goal)
         best = {"new": float("inf"), "old": float("inf"), "wave": float("inf")}
         for _ in range(repeats):
-            t_new, links_new = timed(kernels.link_distance, flat, goal, nt, ny, nx)
-            t_old, links_old = timed(kernels.link_distance_rays, flat, goal, nt, ny, nx)
-            t_wave, _ = timed(kernels.wavefront, flat, goal, nt, ny, nx)
+            t_new, links_new = timed(box_astar.link_distance, flat, goal, nt, ny, nx)
+            t_old, links_old = timed(box_astar.link_distance_rays, flat, goal, nt, ny, nx)
+            t_wave, _ = timed(search.wavefront, flat, goal, nt, ny, nx)
             best["new"] = min(best["new"], t_new)
             best["old"] = min(best["old"], t_old)
             best["wave"] = min(best["wave"], t_wave)

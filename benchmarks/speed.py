@@ -48,7 +48,7 @@ from planlab.client import TERMINAL_STATUSES, Client
 from planlab.core import cspace, kernels
 from planlab.core.environment import Environment, load_environment, parse_environment
 from planlab.core.grid import make_grid
-from planlab.core.problem import compute_goal_field
+from planlab.planners.box_pushing._query import compute_goal_field
 from planlab.pipeline import GOAL_FIELDS, run_plan
 from planlab.planners import BOX_PUSHING
 
@@ -152,15 +152,16 @@ def provider_of(space):
 
 def draw_pairs(space, rng: np.random.Generator, pairs: int, goals: int) -> list[tuple[list, list]]:
     """``pairs`` random (start, goal) configurations over ``goals`` random goals, each start reaching its goal."""
-    drawn = [problem for problem, _ in draw_queries(space, rng, goals)]
+    drawn = [query for query, _ in draw_queries(space, rng, goals)]
+    grid = space.grid
     out = []
     for n in range(pairs):
-        problem = drawn[n % len(drawn)]
+        query = drawn[n % len(drawn)]
         if n < len(drawn):
-            start = problem.start
+            start = grid.configuration_of(query.start_voxel)
         else:
-            start = space.grid.configuration_of(space.voxel(int(rng.choice(np.flatnonzero(problem.wavefront > 0)))))
-        out.append(([float(v) for v in start], [float(v) for v in problem.goal]))
+            start = grid.configuration_of(space.voxel(int(rng.choice(np.flatnonzero(query.wavefront > 0)))))
+        out.append(([float(v) for v in start], [float(v) for v in grid.configuration_of(query.goal_voxel)]))
     return out
 
 

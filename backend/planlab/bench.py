@@ -25,7 +25,8 @@ from .core.environment import Environment, parse_environment
 from .core.grid import make_grid
 from .core.problem import Problem
 from .core.verify import PathVerifier
-from .pipeline import plan_and_verify
+from .pipeline import plan_and_verify, prepare_all
+from .planners.box_pushing._query import LatticeQuery, voxel_query
 from .planners import BOX_PUSHING, get_planner
 
 DEFAULT_RESOLUTIONS = (1.0, 0.5)
@@ -69,14 +70,18 @@ def make_tasks(
     return tasks
 
 
-def draw_queries(space, rng: np.random.Generator, count: int, attempts: int = 50) -> list[tuple[Problem, float]]:
-    """``count`` random (problem, wavefront ms) pairs whose start reaches the goal."""
+def draw_queries(space, rng: np.random.Generator, count: int, attempts: int = 50) -> list[tuple[LatticeQuery, float]]:
+    """``count`` random (voxel-to-voxel query, wavefront ms) pairs whose start reaches the goal.
+
+    The goal's wavefront, computed to draw a start that reaches it, is kept in the
+    query: the planners that need it do not compute it again.
+    """
     from .core.lattice import VOXEL
     from .core.search import wavefront
 
     grid = space.grid
     free = np.flatnonzero((space.flat & VOXEL) == 0)
-    out: list[tuple[Problem, float]] = []
+    out: list[tuple[LatticeQuery, float]] = []
     if free.size < 2:
         return out
     tries = 0
@@ -90,10 +95,9 @@ def draw_queries(space, rng: np.random.Generator, count: int, attempts: int = 50
         if reachable.size == 0:
             continue
         start = int(rng.choice(reachable))
-        problem = Problem(env=None, space=space, start=grid.configuration_of(space.voxel(start)),
-                          goal=grid.configuration_of(space.voxel(goal)))
-        problem._fields["wavefront"] = dist
-        out.append((problem, wave_ms))
+        query = voxel_query(space, space.voxel(start), space.voxel(goal))
+        query.fields["wavefront"] = dist
+        out.append((query, wave_ms))
     return out
 
 
@@ -106,15 +110,16 @@ def run_task(task: dict, progress: Callable[[int], None] | None = None) -> dict:
     verifier = PathVerifier(env) if task.get("verify", True) else None
     drawn = draw_queries(space, rng, task["queries"])
     rows = []
-    for query, (problem, wave_ms) in enumerate(drawn):
-        problem.env = env
+    for query, (prepared, wave_ms) in enumerate(drawn):
+        grid = space.grid
+        problem = Problem(env, space, grid.configuration_of(prepared.start_voxel), grid.configuration_of(prepared.goal_voxel))
         for planner_id in task["planners"]:
             spec = get_planner(planner_id)
             params = spec.parse_params({"seed": task["seed"] + query} if planner_id == "wrn" else {})
             if verifier is not None:
-                result = plan_and_verify(planner_id, problem, space, params, verifier)
+                result = plan_and_verify(planner_id, problem, space, params, verifier, prepared)
             else:
-                result = spec.plan(problem, space, params)
+                result = spec.plan(problem, space, params, prepared)
             rows.append({
                 "environment_id": task.get("environment_id"),
                 "environment": env.name,
@@ -279,5 +284,7 @@ def warm_up() -> None:
     cspace_module.build(env, make_grid(env, 1.0, 8), "paper", progress=lambda fraction, message: None)
     problem = make_problem(env, space)
     verifier = PathVerifier(env)
+    prepared = prepare_all(problem, BOX_PUSHING, verifier)
     for planner_id in BOX_PUSHING:
-        plan_and_verify(planner_id, problem, space, get_planner(planner_id).parse_params({}), verifier)
+        plan_and_verify(planner_id, problem, space, get_planner(planner_id).parse_params({}), verifier,
+                        prepared.get(get_planner(planner_id).prepare))

@@ -21,6 +21,8 @@ import json
 import sys
 from pathlib import Path
 
+from .core.limits import DEFAULT_MAX_VOXELS
+
 from .core.errors import InvalidInput
 
 EXIT_OK, EXIT_INVALID, EXIT_NO_PATH = 0, 2, 3
@@ -77,7 +79,7 @@ def cmd_plan(args) -> int:
         params["wrn"] = {"seed": args.seed}
     document = run_plan(
         env, planners, resolution=args.resolution, theta_steps=args.theta_steps,
-        queries=[(args.start, args.goal)], params=params, mode=args.mode, max_voxels=args.max_voxels,
+        queries=[(args.start, args.goal)], params=params, mode=args.mode, max_voxels=args.max_voxels, family=args.family,
     )
     if args.png:
         from .figures import plot_paths
@@ -241,12 +243,15 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--resolution", type=float, help="world units per cell (default: the file's, else 1/200 of the longer side)")
         p.add_argument("--theta-steps", type=int, help="θ-layers over 360° (default: the file's, else 72)")
         p.add_argument("--mode", choices=("exact", "paper"), default="exact", help="C-space construction (default exact)")
-        p.add_argument("--max-voxels", type=int, default=50_000_000, help="refuse grids larger than this")
+        p.add_argument("--max-voxels", type=int, default=DEFAULT_MAX_VOXELS,
+                       help=f"refuse grids larger than this (default {DEFAULT_MAX_VOXELS:,})")
 
     p = sub.add_parser("plan", help="plan one query with one or more planners")
     p.add_argument("environment")
     p.add_argument("--planner", action="extend", nargs="+",
-                   help="planner ids (several after one flag, repeated, or comma-separated); 'all' for the paper's seven")
+                   help="planner ids (several after one flag, repeated, or comma-separated); 'all' (the default) "
+                        "for every planner of the robot's kind")
+    p.add_argument("--family", help="only this planner family's planners (`all` means theirs); e.g. box_pushing")
     grid_options(p)
     p.add_argument("--start", type=_configuration, help="X,Y,THETA (degrees); default the file's")
     p.add_argument("--goal", type=_configuration, help="X,Y,THETA (degrees); default the file's")

@@ -1,39 +1,29 @@
 """One planning run, as the CLI, the job service and the benchmark all do it.
 
-environment -> grid -> C-space (built, or taken from a cache) -> for each query:
-anchor start and goal on the grid -> the goal's shared fields (wavefront, link
-distances; cached per goal) -> each planner -> connecting moves -> independent
+environment -> grid -> the spaces the requested planners plan in (the box's C-space
+built, or taken from a cache) -> for each query: each family's ``prepare`` once (the
+box family anchors start and goal on the grid by verified connecting moves and takes
+the goal's shared fields, wavefront and link distances, from a per-goal cache) -> each
+planner -> the family's finishing step (the connecting moves) -> independent
 verification -> the result document of ``planlab plan --json``.  Pure computation
 over core and planners: no files, no database; a ``progress`` callback reports
 (fraction, message) and may raise to cancel.
 
-**Anchoring.** The planners search between voxels; a query may ask for any free
-configuration.  The start's anchor is the voxel whose cell holds it, at the nearest
-θ-layer; its path begins with the connecting moves from the asked start to that
-voxel's centre: a translation at the asked θ, then a rotation to the layer (or the
-rotation first when the translation collides).  When both orders collide, or the
-voxel is blocked, the neighbouring cells and the other nearest layer are tried,
-nearest first; when none connects, every planner answers ``found: false`` with the
-reason (which obstacle the nearest connection hits).  The goal likewise, in reverse.
-The connecting moves are checked by the verifier (exact), are ``"connect"``
-segments of the path, count in its length and rotation, and not in its
-reconfigurations (the paper counts direction changes of the box on the grid).
-
-**Per-goal work is done once.** A goal's wavefront and link distances are kept in
-:data:`GOAL_FIELDS`, an LRU bounded in bytes and keyed by (C-space content key, goal
-voxel, field), shared by every planner of a query, every query to the same goal and
-the next job in the same process (CLI, API worker, benchmark).  A planner gets only
-the fields its spec ``needs``.
+**Per-goal work is done once.** A goal's fields are kept in :data:`GOAL_FIELDS`, an
+LRU bounded in bytes and keyed by (space content key, goal, field), shared by every
+planner of a query, every query to the same goal and the next job in the same
+process (CLI, API worker, benchmark).  A planner gets only the fields its spec
+``needs``.  Anchoring is described in :mod:`planlab.core.anchoring`.
 """
 
 from __future__ import annotations
 
-import math
+import dataclasses
 import threading
 import time
 from collections import OrderedDict
-from dataclasses import dataclass, field
-from typing import Callable, Iterable, Sequence
+from dataclasses import dataclass
+from typing import Any, Callable, Iterable, Sequence
 
 import numpy as np
 
@@ -43,22 +33,24 @@ from .core.environment import Environment
 from .core.errors import InvalidInput
 from .core.geometry import obstacle_geometry
 from .core.grid import DEFAULT_MAX_VOXELS, Grid, make_grid
-from .core.lattice import VOXEL
-from .core.problem import Problem, compute_goal_field, make_problem
-from .core.result import PlanResult, Segment, not_found
+from .core.problem import Problem, make_problem
+from .core.result import PlanResult, not_found
 from .core.verify import PathVerifier
-from .planners import BOX_PUSHING, PLANNERS, get_planner
+from .planners import PLANNERS, get_planner
+from .planners.registry import PlannerSpec, family_of
 
 Progress = Callable[[float, str], None]
 CSpaceProvider = Callable[[Environment, Grid, CSpaceMode], tuple[CSpace, str]]
-Configuration = tuple[float, float, float]
 
 #: Bytes of per-goal fields kept per process (a 200x200x72 wavefront is 11.5 MB).
 DEFAULT_GOAL_CACHE_BYTES = 256 * 2**20
 
 
 class GoalFieldCache:
-    """Per-goal fields of C-spaces (see :func:`planlab.core.problem.compute_goal_field`), LRU by bytes.
+    """Per-goal fields of spaces (a family's ``prepare`` computes them), LRU by bytes.
+
+    ``cache(name, space, goal, compute)`` returns the field ``name`` of ``space`` for the
+    goal ``goal`` (a flat index), calling ``compute(name, space, goal)`` on a miss.
 
     Keyed by the C-space's content key, so two builds of the same map share entries;
     a C-space without a key (built by hand) is computed every time.  The arrays are
@@ -73,9 +65,9 @@ class GoalFieldCache:
         self.hits = 0
         self.misses = 0
 
-    def __call__(self, name: str, space: CSpace, goal_flat: int) -> np.ndarray:
-        if not space.key:
-            return compute_goal_field(name, space, goal_flat)
+    def __call__(self, name: str, space, goal_flat: int, compute: Callable) -> np.ndarray:
+        if not getattr(space, "key", None):
+            return compute(name, space, goal_flat)
         key = (space.key, int(goal_flat), name)
         with self._lock:
             found = self._items.get(key)
@@ -84,7 +76,7 @@ class GoalFieldCache:
                 self.hits += 1
                 return found
             self.misses += 1
-        value = compute_goal_field(name, space, goal_flat)
+        value = compute(name, space, goal_flat)
         value.flags.writeable = False
         with self._lock:
             if key not in self._items and value.nbytes <= self.max_bytes:
@@ -115,20 +107,29 @@ def build_cspace(env: Environment, grid: Grid, mode: CSpaceMode = "exact") -> tu
     return cspace_module.build(env, grid, mode), "none"
 
 
-def resolve_planners(env: Environment, planner_ids: Iterable[str] | None) -> list[str]:
-    """Expand ``all`` / None to the paper's seven and check each id against the robot kind.
+def resolve_planners(env: Environment, planner_ids: Iterable[str] | None, family: str | None = None) -> list[str]:
+    """Expand ``all`` / None to every planner that supports the map's robot kind (of ``family``, when given).
 
-    Every id given is checked, beside ``all`` too (``["all", "zzz"]`` is refused, not read
-    as ``["all"]``); ``all`` expands where it stands, without repeating an id.
+    Every id given is checked against the robot kind (and the family), beside ``all``
+    too (``["all", "zzz"]`` is refused, not read as ``["all"]``); ``all`` expands where
+    it stands, in registration order, without repeating an id.
     """
     ids = list(planner_ids or ["all"])
+    members = family_of(family) if family is not None else list(PLANNERS)
     for planner_id in ids:
-        if planner_id != "all" and env.robot.kind not in get_planner(planner_id).robot_kinds:
+        if planner_id == "all":
+            continue
+        spec = get_planner(planner_id)
+        if env.robot.kind not in spec.robot_kinds:
             raise InvalidInput("planners", f"planner {planner_id!r} does not support {env.robot.kind} robots")
-    paper = [p for p in BOX_PUSHING if env.robot.kind in PLANNERS[p].robot_kinds]
+        if planner_id not in members:
+            raise InvalidInput("planners", f"planner {planner_id!r} is of the family {spec.family!r}, not {family!r}")
+    supported = [p for p in members if env.robot.kind in PLANNERS[p].robot_kinds]
+    if "all" in ids and not supported:
+        raise InvalidInput("planners", f"no planner{' of ' + repr(family) if family else ''} supports {env.robot.kind} robots")
     seen: list[str] = []
     for planner_id in ids:
-        for chosen in paper if planner_id == "all" else [planner_id]:
+        for chosen in supported if planner_id == "all" else [planner_id]:
             if chosen not in seen:
                 seen.append(chosen)
     return seen
@@ -156,6 +157,7 @@ def validate_plan(
     params: dict[str, dict] | None = None,
     mode: CSpaceMode = "exact",
     max_voxels: int = DEFAULT_MAX_VOXELS,
+    family: str | None = None,
 ) -> PlanRequest:
     """Check planners, their params, the grid size and every query; raise :class:`InvalidInput`.
 
@@ -163,7 +165,7 @@ def validate_plan(
     """
     if mode not in ("exact", "paper"):
         raise InvalidInput("cspace_mode", f"must be 'exact' or 'paper', got {mode!r}")
-    ids = resolve_planners(env, planner_ids)
+    ids = resolve_planners(env, planner_ids, family)
     unknown = set(params or {}) - set(ids)
     if unknown:
         raise InvalidInput("params", f"parameters given for planners not requested: {', '.join(sorted(unknown))}")
@@ -175,126 +177,37 @@ def validate_plan(
     return PlanRequest(env=env, planners=ids, params=parsed, grid=grid, problems=problems, mode=mode)
 
 
-# --------------------------------------------------------------------------- anchoring
-
-
-@dataclass
-class Connection:
-    """How a query's asked start and goal meet the grid (see the module docstring)."""
-
-    start_moves: list[Configuration] = field(default_factory=list)  # asked start ... start voxel centre
-    goal_moves: list[Configuration] = field(default_factory=list)  # goal voxel centre ... asked goal
-    reason: str | None = None  # why the query cannot be connected; None when it can
-
-
-def anchor(problem: Problem, verifier: PathVerifier) -> Connection:
-    """Choose the start and goal voxels of ``problem`` (sets its anchors) and the moves to them."""
-    connection = Connection()
-    for name in ("start", "goal"):
-        asked = getattr(problem, name)
-        found = _connect(problem.space, asked, verifier)
-        if isinstance(found, str):
-            connection.reason = f"the {name} {_fmt(asked)} cannot be connected to the grid: {found}"
-            return connection
-        voxel, moves = found
-        setattr(problem, f"{name}_anchor", voxel)
-        if name == "start":
-            connection.start_moves = moves
-        else:
-            connection.goal_moves = moves[::-1]
-    return connection
-
-
-def _connect(space: CSpace, asked: Configuration, verifier: PathVerifier):
-    """``(voxel, [asked, ..., centre])`` for the nearest voxel that connects, else the reason."""
-    grid = space.grid
-    k0, j0, i0 = grid.voxel_of(asked)
-    offset = ((asked[2] % 360.0) / grid.theta_step_deg - k0 + grid.nt / 2) % grid.nt - grid.nt / 2  # in layers, wrapped
-    other = (k0 + (1 if offset > 0 else -1)) % grid.nt  # the other layer next to the asked θ
-    candidates = []
-    for k in dict.fromkeys((k0, other)):
-        for j in range(max(j0 - 1, 0), min(j0 + 2, grid.ny)):
-            for i in range(max(i0 - 1, 0), min(i0 + 2, grid.nx)):
-                x, y, theta = grid.configuration_of((k, j, i))
-                turn = abs((theta - asked[2] + 180.0) % 360.0 - 180.0)
-                # nearest first; ties (a point on a cell's corner) to the cell that holds the point
-                distance = round(math.hypot(x - asked[0], y - asked[1]), 9)
-                candidates.append((distance, round(turn, 9), (k, j, i) != (k0, j0, i0), (k, j, i)))
-    candidates.sort()
-    blocked = hit = None  # the nearest failure of each kind, for the reason
-    for *_, voxel in candidates:
-        if space.bits[voxel] & VOXEL:
-            blocked = blocked or f"its voxel {list(voxel)} is blocked at resolution {grid.resolution:g}"
-            continue
-        centre = grid.configuration_of(voxel)
-        orders = ([asked, (centre[0], centre[1], asked[2]), centre], [asked, (asked[0], asked[1], centre[2]), centre])
-        for moves in orders:
-            moves = _without_repeats(moves)
-            if len(moves) == 1:
-                return voxel, []
-            check = verifier.verify(moves)
-            if check.ok:
-                return voxel, moves
-            hit = hit or f"the move to the nearest free centre {_fmt(centre)} (voxel {list(voxel)}) hits {check.failure['hits']}"
-    return "; ".join(filter(None, (blocked, hit))) + "; try a finer grid or move it away from the obstacle"
-
-
-def _without_repeats(moves: list[Configuration]) -> list[Configuration]:
-    out = [moves[0]]
-    for q in moves[1:]:
-        if any(abs(a - b) > 1e-9 for a, b in zip(q, out[-1])):
-            out.append(q)
-    return out
-
-
-def _fmt(configuration) -> str:
-    x, y, theta = configuration
-    return f"({x:g}, {y:g}, {theta:g}°)"
-
-
-def connected(result: PlanResult, connection: Connection) -> PlanResult:
-    """``result`` with the connecting moves before and after its grid path."""
-    if not result.found or not (connection.start_moves or connection.goal_moves):
-        return result
-    before = [_connect_segment(a, b) for a, b in zip(connection.start_moves, connection.start_moves[1:])]
-    after = [_connect_segment(a, b) for a, b in zip(connection.goal_moves, connection.goal_moves[1:])]
-    head = [list(q) for q in connection.start_moves[:-1]]
-    tail = [list(q) for q in connection.goal_moves[1:]]
-    result.path = head + result.path + tail
-    result.segments = before + result.segments + after
-    for segment in before + after:
-        a, b = segment.start, segment.end
-        result.metrics.length += math.hypot(b[0] - a[0], b[1] - a[1])
-        result.metrics.rotation_deg += abs((b[2] - a[2] + 180.0) % 360.0 - 180.0)
-    result.metrics.length = round(result.metrics.length, 9)
-    result.metrics.rotation_deg = round(result.metrics.rotation_deg, 9)
-    return result
-
-
-def _connect_segment(a: Configuration, b: Configuration) -> Segment:
-    return Segment.model_construct(direction="connect", moves=1, start=[round(v, 9) for v in a], end=[round(v, 9) for v in b])
-
-
 # --------------------------------------------------------------------------- planning
 
 
-def prepare(problem: Problem, planner_ids: Iterable[str]) -> None:
-    """Compute (or take from the cache) the goal fields the planners need, before any search."""
-    for name in dict.fromkeys(n for pid in planner_ids for n in get_planner(pid).needs):
-        problem.goal_field(name)
+def prepare_all(problem: Problem, planner_ids: Iterable[str], verifier: PathVerifier,
+                goal_fields: GoalFieldCache | None = None) -> dict[Callable, Any]:
+    """Each family's ``prepare`` once for ``problem``: ``{prepare function: what it returned}``.
+
+    The planners of one family share its result; each gets the fields its spec ``needs``.
+    """
+    groups: dict[Callable, list[PlannerSpec]] = {}
+    for planner_id in planner_ids:
+        spec = get_planner(planner_id)
+        if spec.prepare is not None:
+            groups.setdefault(spec.prepare, []).append(spec)
+    cache = goal_fields or GOAL_FIELDS
+    return {function: function(problem, problem.space, [n for spec in specs for n in spec.needs],
+                                verifier=verifier, cache=cache)
+            for function, specs in groups.items()}
 
 
-def plan_and_verify(planner_id: str, problem: Problem, space: CSpace, params, verifier: PathVerifier, *,
-                    connection: Connection | None = None, checked: dict | None = None) -> PlanResult:
-    """Run one planner, add the connecting moves and check the path with the independent verifier.
+def plan_and_verify(planner_id: str, problem: Problem, space, params, verifier: PathVerifier, prepared=None, *,
+                    checked: dict | None = None) -> PlanResult:
+    """Run one planner on what its family prepared, finish its path and check it with the independent verifier.
 
     ``checked`` memoises verdicts by path within a query (planners often agree).
     """
-    if connection is not None and connection.reason:
-        return not_found(planner_id, connection.reason)
-    result = get_planner(planner_id).plan(problem, space, params)
-    if connection is not None:
-        result = connected(result, connection)
+    if prepared is not None and prepared.refusal:
+        return not_found(planner_id, prepared.refusal)
+    result = get_planner(planner_id).plan(problem, space, params, prepared)
+    if prepared is not None:
+        result = prepared.complete(result)
     if result.found:
         key = tuple(map(tuple, result.path))
         started = time.perf_counter()
@@ -312,16 +225,13 @@ def plan_and_verify(planner_id: str, problem: Problem, space: CSpace, params, ve
 
 def plan_one(env: Environment, planner: str, *, space: CSpace, start=None, goal=None, params: dict | None = None,
              verifier: PathVerifier | None = None) -> PlanResult:
-    """One query with one planner on ``space``, anchored, prepared from the cache and verified."""
+    """One query with one planner on ``space``, prepared (from the cache) and verified."""
     spec = get_planner(planner)
     parsed = spec.parse_params(params)
     problem = make_problem(env, space, start, goal)
-    problem.field_provider = GOAL_FIELDS
     verifier = verifier or PathVerifier(env)
-    connection = anchor(problem, verifier)
-    if not connection.reason:
-        prepare(problem, [planner])
-    return plan_and_verify(planner, problem, space, parsed, verifier, connection=connection)
+    prepared = prepare_all(problem, [planner], verifier).get(spec.prepare)
+    return plan_and_verify(planner, problem, space, parsed, verifier, prepared)
 
 
 def run_plan(
@@ -337,10 +247,10 @@ def run_plan(
     """Plan every query with every planner; return the result document.
 
     ``options`` are those of :func:`validate_plan` (``resolution``, ``theta_steps``,
-    ``queries`` as ``(start, goal)`` pairs, ``params``, ``mode``, ``max_voxels``).
+    ``queries`` as ``(start, goal)`` pairs, ``params``, ``mode``, ``max_voxels``, ``family``).
     Raises :class:`InvalidInput` for bad input; a query without a path is a result with
     ``found: false`` and a reason, not an error.  ``timings_ms`` splits the work:
-    ``cspace`` (look-up or build), ``prepare`` (anchoring and the goals' fields),
+    ``cspace`` (look-up or build), ``prepare`` (the families' prepare: anchoring and the goals' fields),
     ``plan`` (the planners' searches), ``verify``.
     """
     report = progress or (lambda fraction, message: None)
@@ -358,18 +268,15 @@ def run_plan(
     total = len(problems) * len(ids)
     done = 0
     for query_index, problem in enumerate(problems):
-        problem.space = space
-        problem.field_provider = goal_fields
+        problem = dataclasses.replace(problem, space=space)
         started = time.perf_counter()
-        connection = anchor(problem, verifier)
-        if not connection.reason:
-            prepare(problem, ids)
+        prepared = prepare_all(problem, ids, verifier, goal_fields)
         prepare_ms += (time.perf_counter() - started) * 1000.0
         checked: dict = {}
         for planner_id in ids:
             report(0.1 + 0.9 * done / total, f"query {query_index + 1}/{len(problems)}: {planner_id}")
             result = plan_and_verify(planner_id, problem, space, parsed[planner_id], verifier,
-                                     connection=connection, checked=checked)
+                                     prepared.get(get_planner(planner_id).prepare), checked=checked)
             plan_ms += result.metrics.time_ms
             verify_ms += result.verify_ms
             entry = result.to_json(with_expansion=with_expansion)

@@ -1121,7 +1121,7 @@ class Session:
             last = self.replanner.last
             if last is not None and last.body == body and last.planners == tuple(planners):
                 return None  # that pose is planned already (the release after the last move)
-            families = {planner["id"]: planner.get("family") or planner["id"] for planner in self.planners}
+            families = {planner["id"]: planner.get("group") or planner.get("family") or planner["id"] for planner in self.planners}
             return self.replanner.request(lanes(planners, families), body)
 
     def _plan_call(self, planners, body: dict) -> tuple[dict, dict | None]:

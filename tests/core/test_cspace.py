@@ -9,7 +9,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from planlab.core import kernels
+from planlab.core import lattice
 from planlab.core.cspace import build, build_reference, content_key
 from planlab.core.environment import parse_environment
 from planlab.core.geometry import DISC_SIDES
@@ -79,19 +79,19 @@ def test_free_edges_are_free_in_continuous_space_and_blocked_ones_are_tight(spec
     looser = PathVerifier(looser_env, epsilon=0.0)
     rng = np.random.default_rng(seed)
     nt, ny, nx = grid.shape
-    free = np.flatnonzero((bits & kernels.VOXEL) == 0)
+    free = np.flatnonzero((bits & lattice.VOXEL) == 0)
     for flat in rng.choice(free, size=min(150, free.size), replace=False) if free.size else []:
         for d in (0, 2, 4):
-            nb = kernels._unsafe_step(flat, d, nt, ny, nx)
+            nb = lattice.unsafe_step(flat, d, nt, ny, nx)
             if d == 0 and flat % nx == nx - 1 or d == 2 and (flat // nx) % ny == ny - 1:
                 continue
             if d == 4 and nt == 1:
                 continue
             a = grid.configuration_of(space.voxel(flat))
             b = grid.configuration_of(space.voxel(nb))
-            if kernels.step(flat, bits, d, nt, ny, nx) >= 0:
+            if lattice.step(flat, bits, d, nt, ny, nx) >= 0:
                 assert verifier.collision(verifier.swept(a, b)) is None, (a, b)
-            elif d < 4 and not (bits[nb] & kernels.VOXEL):
+            elif d < 4 and not (bits[nb] & lattice.VOXEL):
                 assert looser.collision(looser.swept(a, b)) is not None, (a, b)
 
 
@@ -111,17 +111,20 @@ def corridor_env(gap: float):
 
 def test_a_corridor_slightly_wider_than_the_box_stays_open_at_a_fine_grid():
     from planlab.planners import get_planner
+    from planlab.planners.box_pushing._query import prepare
 
     env = corridor_env(5.1)
     space = build(env, make_grid(env, 0.05, 36))
     problem = make_problem(env, space)
-    assert problem.unreachable_reason is None
-    result = get_planner("rg").plan(problem, space, get_planner("rg").parse_params({}))
+    query = prepare(problem, space, ["wavefront"], verifier=PathVerifier(env))
+    assert query.refusal is None and query.unreachable_reason is None
+    result = get_planner("rg").plan(problem, space, get_planner("rg").parse_params({}), query)
     assert result.found and PathVerifier(env).verify(result.path).ok
     # and one narrower than the box is closed
     env = corridor_env(4.9)
     space = build(env, make_grid(env, 0.05, 36))
-    assert make_problem(env, space).unreachable_reason == "start and goal lie in different free components of the C-space"
+    query = prepare(make_problem(env, space), space, ["wavefront"], verifier=PathVerifier(env))
+    assert query.unreachable_reason == "start and goal lie in different free components of the C-space"
 
 
 def thin_wall_env():
@@ -178,12 +181,12 @@ def test_tiny_theta_counts_wrap_correctly(theta_steps):
     nt, ny, nx = space.grid.shape
     assert nt == theta_steps
     plane = ny * nx
-    free = np.flatnonzero((space.flat & kernels.VOXEL) == 0)
+    free = np.flatnonzero((space.flat & lattice.VOXEL) == 0)
     assert len(free) > 0
     turns = {}  # voxel -> the voxel one layer up, over a free rotation edge
     for flat in free:
-        up = kernels.step(flat, space.flat, 4, nt, ny, nx)
-        down = kernels.step(flat, space.flat, 5, nt, ny, nx)
+        up = lattice.step(flat, space.flat, 4, nt, ny, nx)
+        down = lattice.step(flat, space.flat, 5, nt, ny, nx)
         k, cell = divmod(int(flat), plane)
         if theta_steps == 1:  # no rotation edge at all: the only layer is not its own neighbour
             assert up == -1 and down == -1
@@ -191,17 +194,17 @@ def test_tiny_theta_counts_wrap_correctly(theta_steps):
         assert up in (-1, (k + 1) % nt * plane + cell)  # the same cell, one layer up, wrapping at the top
         assert down in (-1, (k - 1) % nt * plane + cell)  # and down, wrapping at the bottom
         if up >= 0:
-            assert kernels.step(up, space.flat, 5, nt, ny, nx) == flat
+            assert lattice.step(up, space.flat, 5, nt, ny, nx) == flat
             turns[int(flat)] = int(up)
         if down >= 0:
-            assert kernels.step(down, space.flat, 4, nt, ny, nx) == flat
+            assert lattice.step(down, space.flat, 4, nt, ny, nx) == flat
     if theta_steps == 1:
         return
     wraps = [flat for flat in turns if flat // plane == nt - 1]
     assert wraps and all(turns[flat] // plane == 0 for flat in wraps)  # the top layer turns on into layer 0
     # and some turns are refused between two free voxels: the edge is the sweep's, not the layers'
     refused = [flat for flat in free if int(flat) not in turns
-               and not space.flat[((flat // plane + 1) % nt) * plane + flat % plane] & kernels.VOXEL]
+               and not space.flat[((flat // plane + 1) % nt) * plane + flat % plane] & lattice.VOXEL]
     assert refused
 
 

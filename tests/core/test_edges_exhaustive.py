@@ -33,7 +33,7 @@ import math
 import numpy as np
 import pytest
 
-from planlab.core import kernels
+from planlab.core import lattice
 from planlab.core.cspace import build, rotation_allowance
 from planlab.core.environment import parse_environment
 from planlab.core.geometry import DISC_SIDES
@@ -73,14 +73,14 @@ def expected_bits(shape, axis: str) -> np.ndarray:
     and the edge across the wall blocked in cells 1..3 of the other axis, on every layer."""
     nt, ny, nx = shape
     bits = np.zeros(shape, dtype=np.uint8)
-    bits[:, :, nx - 1] |= kernels.EDGE_X
-    bits[:, ny - 1, :] |= kernels.EDGE_Y
+    bits[:, :, nx - 1] |= lattice.EDGE_X
+    bits[:, ny - 1, :] |= lattice.EDGE_Y
     if nt == 1:
-        bits |= kernels.EDGE_T
+        bits |= lattice.EDGE_T
     if axis == "x":
-        bits[:, 1:4, 1] |= kernels.EDGE_X
+        bits[:, 1:4, 1] |= lattice.EDGE_X
     else:
-        bits[:, 1, 1:4] |= kernels.EDGE_Y
+        bits[:, 1, 1:4] |= lattice.EDGE_Y
     return bits
 
 
@@ -127,8 +127,8 @@ def test_the_thin_wall_in_the_audit_is_not_walked_through():
                              "obstacles": [{"id": "sheet", "polygon": [[4.55, 1], [4.65, 1], [4.65, 9], [4.55, 9]]}]})
     space = build(env, make_grid(env, 1.0))
     for j in range(1, 9):
-        assert not space.bits[0, j, 4] & kernels.VOXEL and not space.bits[0, j, 5] & kernels.VOXEL
-        assert space.bits[0, j, 4] & kernels.EDGE_X, j
+        assert not space.bits[0, j, 4] & lattice.VOXEL and not space.bits[0, j, 5] & lattice.VOXEL
+        assert space.bits[0, j, 4] & lattice.EDGE_X, j
     from planlab.pipeline import run_plan
 
     # rows 0 and 9 pass below and above the sheet: the shortest path goes round, and verifies
@@ -188,11 +188,11 @@ def every_edge(space):
     for k in range(nt):
         for j in range(ny):
             for i in range(nx):
-                if bits[k, j, i] & kernels.VOXEL:
+                if bits[k, j, i] & lattice.VOXEL:
                     continue
-                for d, bit, (kk, jj, ii) in ((0, kernels.EDGE_X, (k, j, i + 1)), (2, kernels.EDGE_Y, (k, j + 1, i)),
-                                             (4, kernels.EDGE_T, ((k + 1) % nt, j, i))):
-                    if ii >= nx or jj >= ny or (d == 4 and nt == 1) or bits[kk, jj, ii] & kernels.VOXEL:
+                for d, bit, (kk, jj, ii) in ((0, lattice.EDGE_X, (k, j, i + 1)), (2, lattice.EDGE_Y, (k, j + 1, i)),
+                                             (4, lattice.EDGE_T, ((k + 1) % nt, j, i))):
+                    if ii >= nx or jj >= ny or (d == 4 and nt == 1) or bits[kk, jj, ii] & lattice.VOXEL:
                         continue
                     a = list(grid.configuration_of((k, j, i)))
                     b = list(grid.configuration_of((kk, jj, ii)))
@@ -273,15 +273,15 @@ def test_the_edge_check_flags_a_wrong_edge_either_way():
     assert edge_report(env, space)[0] == []
     nt, ny, nx = space.grid.shape
     free_x = next(v for v in np.ndindex(nt, ny, nx - 1)
-                  if not space.bits[v] & (kernels.VOXEL | kernels.EDGE_X) and not space.bits[v[0], v[1], v[2] + 1] & kernels.VOXEL)
+                  if not space.bits[v] & (lattice.VOXEL | lattice.EDGE_X) and not space.bits[v[0], v[1], v[2] + 1] & lattice.VOXEL)
     blocked_x = next(v for v in np.ndindex(nt, ny, nx - 1)
-                     if space.bits[v] & kernels.EDGE_X and not space.bits[v] & kernels.VOXEL
-                     and not space.bits[v[0], v[1], v[2] + 1] & kernels.VOXEL)
-    space.bits[free_x] |= kernels.EDGE_X
+                     if space.bits[v] & lattice.EDGE_X and not space.bits[v] & lattice.VOXEL
+                     and not space.bits[v[0], v[1], v[2] + 1] & lattice.VOXEL)
+    space.bits[free_x] |= lattice.EDGE_X
     wrong, _ = edge_report(env, space)
     assert len(wrong) == 1 and wrong[0].startswith("blocked edge"), wrong
-    space.bits[free_x] &= ~kernels.EDGE_X
-    space.bits[blocked_x] &= ~kernels.EDGE_X
+    space.bits[free_x] &= ~lattice.EDGE_X
+    space.bits[blocked_x] &= ~lattice.EDGE_X
     wrong, _ = edge_report(env, space)
     assert len(wrong) == 1 and wrong[0].startswith("free edge"), wrong
 
@@ -296,7 +296,7 @@ def test_every_voxel_of_a_small_grid_is_free_for_the_verifier_or_tightly_blocked
     free = []
     for voxel in np.ndindex(*grid.shape):
         pose = list(grid.configuration_of(voxel))
-        if space.bits[voxel] & kernels.VOXEL:
+        if space.bits[voxel] & lattice.VOXEL:
             if verifier.collision(pose_sweep(pose, bound)) is None:
                 wrong.append(f"blocked voxel {voxel} at {pose} keeps {bound:g}")
         else:
@@ -315,10 +315,10 @@ def test_the_exhaustive_grids_put_thin_sheets_near_the_ends_of_moves():
     bits = space.bits
     # x_sheet (x 4.55 .. 4.65) between centres 4.5 and 5.5: rows j = 2, 3 (y 2.5, 3.5) and the ones it spans
     for j in (2, 3):
-        assert not np.any(bits[:, j, 4:6] & kernels.VOXEL) and np.all(bits[:, j, 4] & kernels.EDGE_X)
+        assert not np.any(bits[:, j, 4:6] & lattice.VOXEL) and np.all(bits[:, j, 4] & lattice.EDGE_X)
     # y_sheet (y 2.37 .. 2.43) between centres 1.5 and 2.5: columns i = 1, 2, 3
     for i in (1, 2, 3):
-        assert not np.any(bits[:, 1:3, i] & kernels.VOXEL) and np.all(bits[:, 1, i] & kernels.EDGE_Y)
+        assert not np.any(bits[:, 1:3, i] & lattice.VOXEL) and np.all(bits[:, 1, i] & lattice.EDGE_Y)
     # x_sheet_far (x 1.36 .. 1.4) between centres 0.5 and 1.5: rows j = 4, 5
     for j in (4, 5):
-        assert not np.any(bits[:, j, 0:2] & kernels.VOXEL) and np.all(bits[:, j, 0] & kernels.EDGE_X)
+        assert not np.any(bits[:, j, 0:2] & lattice.VOXEL) and np.all(bits[:, j, 0] & lattice.EDGE_X)

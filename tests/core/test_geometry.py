@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from shapely.geometry import MultiPoint, Polygon
 
-from planlab.core import kernels
+from planlab.core import cspace_kernels
 from planlab.core.geometry import convex_pieces, disc_polygon, is_convex
 
 
@@ -52,7 +52,7 @@ convex = st.lists(st.tuples(st.floats(-10, 10), st.floats(-10, 10)), min_size=3,
 @settings(max_examples=80, deadline=None)
 @given(convex, convex)
 def test_minkowski_sum_matches_shapely(a, b):
-    ours = Polygon(kernels.minkowski_sum(a, b))
+    ours = Polygon(cspace_kernels.minkowski_sum(a, b))
     sums = [(p[0] + q[0], p[1] + q[1]) for p in a for q in b]
     expected = MultiPoint(sums).convex_hull
     assert ours.is_valid
@@ -62,9 +62,9 @@ def test_minkowski_sum_matches_shapely(a, b):
 @settings(max_examples=80, deadline=None)
 @given(convex, convex)
 def test_minkowski_merge_equals_the_hull_of_sums(a, b):
-    merged = Polygon(kernels.minkowski_merge(np.ascontiguousarray(a[::-1] if Polygon(a).exterior.is_ccw is False else a), b
+    merged = Polygon(cspace_kernels.minkowski_merge(np.ascontiguousarray(a[::-1] if Polygon(a).exterior.is_ccw is False else a), b
                                              if Polygon(b).exterior.is_ccw else np.ascontiguousarray(b[::-1])))
-    expected = Polygon(kernels.minkowski_sum(a, b))
+    expected = Polygon(cspace_kernels.minkowski_sum(a, b))
     assert merged.symmetric_difference(expected).area <= 1e-9 * max(expected.area, 1)
 
 
@@ -80,7 +80,7 @@ def test_raster_marks_exactly_the_sample_points_inside(poly, res, ox, oy):
     nx, ny = 40, 40
     out = np.zeros((ny, nx), dtype=np.uint8)
     x0, y0 = -20 * res + ox, -20 * res + oy
-    kernels.raster_convex(np.ascontiguousarray(poly, dtype=float), x0, y0, res, nx, ny, out, np.uint8(1))
+    cspace_kernels.raster_convex(np.ascontiguousarray(poly, dtype=float), x0, y0, res, nx, ny, out, np.uint8(1))
     shape = Polygon(poly)
     for j in range(ny):
         for i in range(nx):

@@ -2,7 +2,7 @@
 
 The optimum is computed here, independently of the kernels, by a plain Dijkstra over
 (voxel, direction of the incoming move) states in pure Python (``heapq`` on
-``(turns, moves)`` tuples), from the edge semantics of :mod:`planlab.core.kernels`:
+``(turns, moves)`` tuples), from the edge semantics of :mod:`planlab.core.lattice`:
 the move to the +x, +y or +θ neighbour is free iff its ``EDGE_*`` bit is clear, the
 −x, −y, −θ moves use the neighbour's bit, θ wraps, and the first move is free
 (:mod:`planlab.planners.box_pushing.astar`: "the cost is lexicographic — first the number of
@@ -22,12 +22,15 @@ import heapq
 import numpy as np
 import pytest
 
-from planlab.core import kernels
+from planlab.planners.box_pushing import astar as box_astar
+from planlab.core import cspace_kernels
+from planlab.core import lattice
 from planlab.core.cspace import CSpace
 from planlab.core.environment import parse_environment
 from planlab.core.grid import Grid
 from planlab.core.problem import Problem
 from planlab.planners import get_planner
+from planlab.planners.box_pushing._query import voxel_query
 
 VOXEL, EDGE_X, EDGE_Y, EDGE_T = 1, 2, 4, 8
 EDGE_BIT = {0: EDGE_X, 2: EDGE_Y, 4: EDGE_T}
@@ -40,7 +43,7 @@ def bits_from_layers(layers: list[str], blocked_edges=()) -> np.ndarray:
     """``bits[k, j, i]`` from ASCII layers (``#`` blocked; row 0 of the drawing is the top, the
     largest j) and extra edges ``(k, j, i, d)`` (d in 0, 2, 4: +x, +y, +θ) blocked between free
     voxels, as the exact C-space blocks a move whose sweep collides.  Edges to a blocked voxel
-    or off the grid are blocked, as :func:`kernels.close_edges` promises; computed here alone."""
+    or off the grid are blocked, as :func:`cspace_kernels.close_edges` promises; computed here alone."""
     rows = [[line.strip() for line in layer.strip().splitlines()] for layer in layers]
     nt, ny, nx = len(rows), len(rows[0]), len(rows[0][0])
     bits = np.zeros((nt, ny, nx), dtype=np.uint8)
@@ -263,12 +266,12 @@ def astar_rr_from_every_start(bits3: np.ndarray, goal: int, starts):
     """``{start: (path, turns, moves)}`` of the A*RR kernel, as the planner calls it (links from the goal)."""
     nt, ny, nx = bits3.shape
     bits = bits3.reshape(-1)
-    links = kernels.link_distance(bits, goal, nt, ny, nx)
+    links = box_astar.link_distance(bits, goal, nt, ny, nx)
     n = bits.size
-    slot, vslot = kernels.sparse_index("test_rr_states", 6 * n), kernels.sparse_index("test_rr_voxels", n)
+    slot, vslot = lattice.sparse_index("test_rr_states", 6 * n), lattice.sparse_index("test_rr_voxels", n)
     out = {}
     for start in starts:
-        path, turns, moves, _, _ = kernels.astar_turns(bits, start, goal, nt, ny, nx, 0, links, slot, vslot)
+        path, turns, moves, _, _ = box_astar.astar_turns(bits, start, goal, nt, ny, nx, 0, links, slot, vslot)
         out[start] = ([int(v) for v in path], int(turns), int(moves))
     return out
 
@@ -346,7 +349,7 @@ def test_the_planner_reports_the_optimum_through_its_public_entry_point():
                 continue
             problem = Problem(env=env, space=space, start=grid.configuration_of(space.voxel(start)),
                               goal=grid.configuration_of(space.voxel(goal)))
-            result = spec.plan(problem, space, spec.parse_params({}))
+            result = spec.plan(problem, space, spec.parse_params({}), voxel_query(space, space.voxel(start), space.voxel(goal)))
             assert result.found
             assert (result.metrics.reconfigurations, result.metrics.moves) == optimum[start], (start, goal)
             assert result.metrics.cost == optimum[start][0]

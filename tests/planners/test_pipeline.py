@@ -17,8 +17,10 @@ from planlab.core.cspace import build
 from planlab.core.environment import load_environment, parse_environment
 from planlab.core.errors import InvalidInput
 from planlab.core.grid import Grid, make_grid
-from planlab.core.problem import compute_goal_field, make_problem
+from planlab.core.problem import make_problem
 from planlab.planners import BOX_PUSHING
+from planlab.planners.box_pushing import _query
+from planlab.planners.box_pushing._query import compute_goal_field
 
 ENVIRONMENTS = Path(__file__).resolve().parents[2] / "environments"
 
@@ -121,7 +123,7 @@ def counted(monkeypatch):
         calls.append(name)
         return compute_goal_field(name, space, goal_flat)
 
-    monkeypatch.setattr(pipeline, "compute_goal_field", counting)
+    monkeypatch.setattr(_query, "compute_goal_field", counting)
     return calls
 
 
@@ -148,10 +150,10 @@ def test_the_goal_cache_is_bounded_in_bytes():
     space = build(env, make_grid(env, 0.5, 36))
     one = compute_goal_field("wavefront", space, 5).nbytes
     cache = pipeline.GoalFieldCache(max_bytes=int(one * 1.5))
-    first = cache("wavefront", space, 5)
-    cache("wavefront", space, 6)
+    first = cache("wavefront", space, 5, compute_goal_field)
+    cache("wavefront", space, 6, compute_goal_field)
     assert cache.stats()["items"] == 1 and cache.stats()["bytes"] <= cache.max_bytes
-    assert cache("wavefront", space, 5) is not first  # evicted, computed again
+    assert cache("wavefront", space, 5, compute_goal_field) is not first  # evicted, computed again
     assert not first.flags.writeable  # shared arrays cannot be changed by a planner
 
 
@@ -161,7 +163,7 @@ def test_a_planners_time_does_not_include_the_goal_fields(monkeypatch):
         time.sleep(0.5)
         return compute_goal_field(name, space, goal_flat)
 
-    monkeypatch.setattr(pipeline, "compute_goal_field", slow)
+    monkeypatch.setattr(_query, "compute_goal_field", slow)
     monkeypatch.setattr(pipeline, "GOAL_FIELDS", pipeline.GoalFieldCache())
     env = parse_environment(SMALL_ENVIRONMENT)
     space = build(env, make_grid(env, 1.0, 8))
@@ -221,3 +223,44 @@ def test_astar_c_guided_by_the_wavefront_stays_optimal_under_any_weights(transla
         assert guided.found == paper.found
         if guided.found:
             assert guided.metrics.cost == pytest.approx(paper.metrics.cost, rel=1e-12)
+
+
+def test_all_means_every_planner_of_the_robot_kind_and_a_family_narrows_it(monkeypatch):
+    from planlab.planners import PLANNERS
+    from planlab.planners.registry import PlannerSpec
+
+    env = parse_environment(SMALL_ENVIRONMENT)
+    assert pipeline.resolve_planners(env, ["all"]) == list(BOX_PUSHING)
+    assert pipeline.resolve_planners(env, None, "box_pushing") == list(BOX_PUSHING)
+    # a planner of another family, for point robots only
+    other = PlannerSpec(id="zz_point", title="t", paper="p", section="s", robot_kinds=("point",), optimises="o",
+                        params_model=PLANNERS["rg"].params_model, plan=lambda *a: None, family="zz_family")
+    monkeypatch.setitem(PLANNERS, "zz_point", other)
+    point = parse_environment({**SMALL_ENVIRONMENT, "robot": {"kind": "point"}})
+    assert pipeline.resolve_planners(point, ["all"]) == [*BOX_PUSHING, "zz_point"]
+    assert pipeline.resolve_planners(point, ["all"], "zz_family") == ["zz_point"]
+    assert pipeline.resolve_planners(env, ["all"]) == list(BOX_PUSHING)  # the polygon robot: not zz_point
+    with pytest.raises(InvalidInput) as error:
+        pipeline.resolve_planners(point, ["rg"], "zz_family")
+    assert error.value.field == "planners" and "of the family 'box_pushing', not 'zz_family'" in str(error.value)
+    with pytest.raises(InvalidInput) as error:
+        pipeline.resolve_planners(env, ["all"], "zz_family")
+    assert error.value.field == "planners" and "no planner of 'zz_family' supports polygon robots" in str(error.value)
+    with pytest.raises(InvalidInput) as error:
+        pipeline.resolve_planners(env, ["all"], "nope")
+    assert error.value.field == "family" and "unknown planner family 'nope'" in str(error.value)
+
+
+def test_the_family_reaches_the_pipeline_from_the_cli():
+    import json
+    import subprocess
+    import sys
+
+    env = ENVIRONMENTS / "survey-square.json"
+    run = lambda *args: subprocess.run([sys.executable, "-m", "planlab.cli", "plan", str(env), "--resolution", "1", *args],
+                                       capture_output=True, text=True, timeout=240)
+    proc = run("--family", "box_pushing", "--json")
+    assert proc.returncode == 0, proc.stderr
+    assert [entry["planner"] for entry in json.loads(proc.stdout)["results"]] == list(BOX_PUSHING)
+    proc = run("--family", "nope", "--json")
+    assert proc.returncode == 2 and proc.stdout == "" and "family: unknown planner family 'nope'" in proc.stderr

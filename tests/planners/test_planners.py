@@ -13,34 +13,50 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from planlab.bench import draw_queries
-from planlab.core import kernels
+from planlab.core import cspace_kernels
+from planlab.core import lattice
+from planlab.planners.box_pushing import wavefront_descent
 from planlab.core.cspace import build
 from planlab.core.environment import load_environment, parse_environment
 from planlab.core.grid import make_grid
 from planlab.core.problem import make_problem
 from planlab.core.verify import PathVerifier
 from planlab.pipeline import plan_and_verify
+from planlab.planners.box_pushing._query import GOAL_FIELDS, prepare
 from planlab.planners import BOX_PUSHING, PLANNERS, get_planner
 from planlab.planners.box_pushing.wavefront_descent import privileged_layers
 
 GREEDY = ("wrn", "wpn", "tcmr", "tclv", "rg")
 
 
+def query_of(problem, verifier=None):
+    """The box family's prepared query of ``problem`` (anchors and both goal fields)."""
+    return prepare(problem, problem.space, GOAL_FIELDS, verifier=verifier or PathVerifier(problem.env))
+
+
 def run_all(problem, space, verifier, params=None):
     params = params or {}
-    return {pid: plan_and_verify(pid, problem, space, get_planner(pid).parse_params(params.get(pid)), verifier)
-            for pid in BOX_PUSHING}
+    query = query_of(problem, verifier)
+    return query, {pid: plan_and_verify(pid, problem, space, get_planner(pid).parse_params(params.get(pid)), verifier, query)
+                   for pid in BOX_PUSHING}
 
 
-def check_promises(problem, space, results):
-    dist = problem.wavefront
-    optimum = dist[problem.start_flat]
+def problem_of(env, space, query):
+    """The problem between the centres of a drawn query's voxels."""
+    grid = space.grid
+    return make_problem(env, space, grid.configuration_of(query.start_voxel), grid.configuration_of(query.goal_voxel))
+
+
+def check_promises(problem, space, prepared):
+    query, results = prepared
+    dist = query.wavefront
+    optimum = dist[query.start_flat]
     for pid, result in results.items():
         assert result.found, (pid, result.reason)
         assert result.verified is True, (pid, result.verification)
         voxels = result.voxels
-        assert voxels[0] == problem.start_flat and voxels[-1] == problem.goal_flat
-        assert kernels.edges_free(voxels, space.flat, *space.grid.shape)
+        assert voxels[0] == query.start_flat and voxels[-1] == query.goal_flat
+        assert lattice.edges_free(voxels, space.flat, *space.grid.shape)
         if pid in GREEDY:
             assert np.all(np.diff(dist[voxels]) < 0), pid  # strictly downhill at every step
             assert result.metrics.moves == optimum
@@ -72,8 +88,8 @@ def test_random_queries_on_every_environment(coarse_spaces):
     rng = np.random.default_rng(7)
     for env, space in coarse_spaces:
         verifier = PathVerifier(env)
-        for problem, _ in draw_queries(space, rng, 4):
-            problem.env = env
+        for query, _ in draw_queries(space, rng, 4):
+            problem = problem_of(env, space, query)
             check_promises(problem, space, run_all(problem, space, verifier))
 
 
@@ -97,9 +113,9 @@ def edge_graph(space, w_move=1.0, w_turn=1.0):
     bits = space.flat
     nt, ny, nx = space.grid.shape
     rows, cols, weights = [], [], []
-    for v in np.flatnonzero((bits & kernels.VOXEL) == 0):
+    for v in np.flatnonzero((bits & lattice.VOXEL) == 0):
         for d in range(6):
-            nb = kernels.step(v, bits, d, nt, ny, nx)
+            nb = lattice.step(v, bits, d, nt, ny, nx)
             if nb >= 0:
                 rows.append(v)
                 cols.append(nb)
@@ -121,7 +137,7 @@ def lexicographic_turns(space, start, goal):
         if v == goal:
             return cost
         for d in range(6):
-            nb = kernels.step(v, bits, d, nt, ny, nx)
+            nb = lattice.step(v, bits, d, nt, ny, nx)
             if nb >= 0 and (nb, d) not in best:
                 heapq.heappush(heap, ((cost[0] + (din >= 0 and d != din), cost[1] + 1), nb, d))
     return None
@@ -134,31 +150,31 @@ def test_astar_c_is_optimal_under_its_weights_and_astar_rr_is_lexicographically_
     rng = np.random.default_rng(spec["seed"])
     graph = edge_graph(space, w_move, w_turn)
     verifier = PathVerifier(env)
-    for problem, _ in draw_queries(space, rng, 3):
-        problem.env = env
-        expected = scipy.sparse.csgraph.dijkstra(graph, indices=problem.start_flat)[problem.goal_flat]
+    for query, _ in draw_queries(space, rng, 3):
+        problem = problem_of(env, space, query)
+        expected = scipy.sparse.csgraph.dijkstra(graph, indices=query.start_flat)[query.goal_flat]
         params = get_planner("astar_c").parse_params({"translation_cost": w_move, "rotation_cost": w_turn})
-        result = plan_and_verify("astar_c", problem, space, params, verifier)
+        result = plan_and_verify("astar_c", problem, space, params, verifier, query)
         assert result.verified and result.metrics.cost == pytest.approx(expected, rel=1e-9)
-        rr = plan_and_verify("astar_rr", problem, space, get_planner("astar_rr").parse_params({}), verifier)
+        rr = plan_and_verify("astar_rr", problem, space, get_planner("astar_rr").parse_params({}), verifier, query)
         assert rr.verified
-        assert (rr.metrics.reconfigurations, rr.metrics.moves) == lexicographic_turns(space, problem.start_flat, problem.goal_flat)
+        assert (rr.metrics.reconfigurations, rr.metrics.moves) == lexicographic_turns(space, query.start_flat, query.goal_flat)
 
 
-def maximal_run_depth(problem, space):
+def maximal_run_depth(query, space):
     """Brute-force BFS over maximal decreasing runs: the depth RG must find."""
-    bits, dist = space.flat, problem.wavefront
+    bits, dist = space.flat, query.wavefront
     nt, ny, nx = space.grid.shape
-    frontier, seen, depth = [problem.start_flat], {problem.start_flat}, 0
+    frontier, seen, depth = [query.start_flat], {query.start_flat}, 0
     while frontier:
-        if problem.goal_flat in frontier:
+        if query.goal_flat in frontier:
             return depth
         nxt = []
         for node in frontier:
             for d in range(6):
                 cur = node
                 while True:
-                    nb = kernels.step(cur, bits, d, nt, ny, nx)
+                    nb = lattice.step(cur, bits, d, nt, ny, nx)
                     if nb < 0 or not (0 <= dist[nb] < dist[cur]):
                         break
                     cur = nb
@@ -174,18 +190,18 @@ def maximal_run_depth(problem, space):
 def test_route_graph_finds_the_smallest_depth(spec):
     env, space = small_space(spec)
     rng = np.random.default_rng(spec["seed"])
-    for problem, _ in draw_queries(space, rng, 3):
-        problem.env = env
-        rg = get_planner("rg").plan(problem, space, get_planner("rg").parse_params({}))
-        assert rg.extra["route_graph_depth"] == maximal_run_depth(problem, space)
+    for query, _ in draw_queries(space, rng, 3):
+        rg = get_planner("rg").plan(problem_of(env, space, query), space, get_planner("rg").parse_params({}), query)
+        assert rg.extra["route_graph_depth"] == maximal_run_depth(query, space)
 
 
 def test_wrn_is_reproducible_with_a_seed(coarse_spaces):
     env, space = coarse_spaces[0]
     problem = make_problem(env, space)
+    query = query_of(problem)
     spec = get_planner("wrn")
-    paths = {seed: spec.plan(problem, space, spec.parse_params({"seed": seed})).path for seed in (1, 1, 2, 3)}
-    again = spec.plan(problem, space, spec.parse_params({"seed": 1})).path
+    paths = {seed: spec.plan(problem, space, spec.parse_params({"seed": seed}), query).path for seed in (1, 1, 2, 3)}
+    again = spec.plan(problem, space, spec.parse_params({"seed": 1}), query).path
     assert again == paths[1]
     assert len({tuple(map(tuple, p)) for p in paths.values()}) > 1  # other seeds, other choices
 
@@ -194,7 +210,7 @@ def test_tclv_prefers_a_route_through_a_privileged_layer_as_in_the_paper():
     """The paper's example: north 21, west 19, up 11 through a privileged layer (11·2 = 22)."""
     nt, ny, nx = 24, 30, 30
     bits = np.zeros((nt, ny, nx), dtype=np.uint8)
-    kernels.close_edges(bits)
+    cspace_kernels.close_edges(bits)
     flat = bits.reshape(-1)
     dist = np.full(flat.size, 1000, dtype=np.int32)
     start = (0 * ny + 5) * nx + 25
@@ -202,14 +218,14 @@ def test_tclv_prefers_a_route_through_a_privileged_layer_as_in_the_paper():
     for d, run in ((2, 21), (1, 19), (4, 11)):
         cur = start
         for t in range(1, run + 1):
-            cur = kernels.step(cur, flat, d, nt, ny, nx)
+            cur = lattice.step(cur, flat, d, nt, ny, nx)
             dist[cur] = 100 - t
     order = np.array([2, 3, 0, 1, 4, 5])
-    tcmr = kernels.reach_descent(flat, dist, start, nt, ny, nx, order, np.zeros(nt, dtype=np.bool_), 1.0)
-    assert kernels.directions_of(tcmr, nt, ny, nx)[0] == 2 and len(tcmr) == 22  # north, all 21 cells
+    tcmr = wavefront_descent.reach_descent(flat, dist, start, nt, ny, nx, order, np.zeros(nt, dtype=np.bool_), 1.0)
+    assert lattice.directions_of(tcmr, nt, ny, nx)[0] == 2 and len(tcmr) == 22  # north, all 21 cells
     privileged = privileged_layers(nt, [60.0])  # layer 4 of 24 (15° steps)
-    tclv = kernels.reach_descent(flat, dist, start, nt, ny, nx, order, privileged, 2.0)
-    assert kernels.directions_of(tclv, nt, ny, nx)[0] == 4  # up, through the privileged layer
+    tclv = wavefront_descent.reach_descent(flat, dist, start, nt, ny, nx, order, privileged, 2.0)
+    assert lattice.directions_of(tclv, nt, ny, nx)[0] == 4  # up, through the privileged layer
     assert tclv[4] // (ny * nx) == 4  # it stops at the privileged layer to measure again
 
 
@@ -221,12 +237,13 @@ def test_no_path_is_a_result_with_a_reason():
     })
     space = build(env, make_grid(env, 0.5))
     problem = make_problem(env, space)
+    query = query_of(problem)
     for pid in BOX_PUSHING:
-        result = get_planner(pid).plan(problem, space, get_planner(pid).parse_params({}))
+        result = get_planner(pid).plan(problem, space, get_planner(pid).parse_params({}), query)
         assert not result.found and "different free components" in result.reason
 
 
-#: Each box-pushing planner's family and the parameters its schema offers (GET /planners serves these).
+#: Each box-pushing planner's group within the family and the parameters its schema offers (GET /planners serves these).
 REGISTERED = {
     "wrn": ("wavefront_descent", {"order", "seed"}),
     "wpn": ("wavefront_descent", {"order"}),
@@ -243,16 +260,17 @@ def test_registry_describes_every_planner_with_a_schema():
     assert set(BOX_PUSHING) <= set(PLANNERS)
     for pid in BOX_PUSHING:
         described = PLANNERS[pid].describe()
-        family, params = REGISTERED[pid]
-        assert (described["id"], described["family"]) == (pid, family)
+        group, params = REGISTERED[pid]
+        assert (described["id"], described["family"], described["group"]) == (pid, "box_pushing", group)
+        assert described["space"] == "se2_lattice"
         assert described["title"].endswith(f"({pid.upper().replace('ASTAR_', 'A*')})"), described["title"]
         assert described["paper"] == "box-pushing-object-path-planner" and described["section"].startswith("4.")
         assert described["robot_kinds"] == ["point", "polygon"]
         assert set(described["params_schema"]["properties"]) == params, pid
     for pid, spec in PLANNERS.items():  # what every planner's description holds
         described = spec.describe()
-        assert set(described) == {"id", "title", "family", "paper", "section", "robot_kinds", "optimises",
-                                  "params_schema"}, pid
+        assert set(described) == {"id", "title", "family", "group", "space", "paper", "section", "robot_kinds",
+                                  "optimises", "params_schema"}, pid
         assert described["id"] == pid and all(isinstance(described[key], str) and described[key]
                                               for key in ("title", "family", "paper", "section", "optimises")), pid
         assert described["robot_kinds"] and set(described["robot_kinds"]) <= {"point", "polygon"}, pid
@@ -287,6 +305,7 @@ def test_survey_square_point_robot_shortest_path():
     env = load_environment(__import__("pathlib").Path(__file__).parents[2] / "environments" / "survey-square.json")
     space = build(env, make_grid(env))
     problem = make_problem(env, space)
-    result = plan_and_verify("astar_c", problem, space, get_planner("astar_c").parse_params({}), PathVerifier(env))
+    result = plan_and_verify("astar_c", problem, space, get_planner("astar_c").parse_params({}), PathVerifier(env),
+                             query_of(problem))
     assert result.path[0][:2] == [0.0, 0.0] and result.path[-1][:2] == [10.0, 10.0]
     assert result.metrics.length == pytest.approx(20.0)  # 4-connected: |dx| + |dy| around the square

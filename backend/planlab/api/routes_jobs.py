@@ -27,7 +27,7 @@ def _plan_options(body: PlanRequest) -> dict:
     return dict(planners=body.planners, environment_id=body.environment_id, environment=body.environment,
                 resolution=grid.get("resolution"), theta_steps=grid.get("theta_steps"),
                 queries=[q.model_dump() for q in body.queries] if body.queries else None,
-                params=body.params, mode=body.cspace_mode)
+                params=body.params, mode=body.cspace_mode, family=body.family)
 
 
 @router.post("/jobs", status_code=202, response_model=Job, responses=SUBMIT_ERRORS)

@@ -91,7 +91,10 @@ class Query(_Strict):
 class PlanRequest(_Strict):
     environment_id: str | None = None
     environment: dict[str, Any] | None = Field(default=None, description="an inline environment file")
-    planners: list[str] = Field(min_length=1, max_length=32, description='planner ids, or ["all"]')
+    planners: list[str] = Field(min_length=1, max_length=32,
+                                description='planner ids, or ["all"]: every planner for the robot kind (of `family`, when given)')
+    family: Annotated[str, Field(min_length=1, max_length=64)] | None = Field(
+        default=None, description="a planner family (GET /planners: `family`): `all` means its planners only")
     grid: GridRequest | None = None
     queries: list[Query] | None = Field(default=None, description="default: the environment's start and goal")
     params: dict[str, dict[str, Any]] | None = None

@@ -25,13 +25,12 @@ import math
 from dataclasses import dataclass
 
 from .environment import Environment, PointRobot
+from .limits import DEFAULT_MAX_VOXELS
 from .errors import InvalidInput, TooLarge
 
 #: Move names, indexed as the kernels number them.
 DIRECTIONS = ("+x", "-x", "+y", "-y", "+theta", "-theta")
 DIRECTION_INDEX = {name: index for index, name in enumerate(DIRECTIONS)}
-#: The default C-space voxel limit (issue: 50 million voxels).
-DEFAULT_MAX_VOXELS = 50_000_000
 #: Default θ layers (5°).
 DEFAULT_THETA_STEPS = 72
 #: Default number of cells along the longer side when neither file nor caller gives a resolution.

@@ -1,4 +1,4 @@
-"""The result every planner returns, and how it is derived from a voxel path.
+"""The result every planner returns.
 
 A path is a list of configurations ``[x, y, theta_deg]``; its *segments* are the
 maximal runs of moves in one direction; its *reconfigurations* are the changes of
@@ -17,9 +17,6 @@ from typing import Any
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, PrivateAttr
 
-from .lattice import directions_of
-from .cspace import CSpace
-from .grid import DIRECTIONS
 
 
 class Segment(BaseModel):
@@ -78,55 +75,3 @@ class PlanResult(BaseModel):
 
 def not_found(planner: str, reason: str, *, time_ms: float = 0.0, expanded: int = 0) -> PlanResult:
     return PlanResult(planner=planner, found=False, reason=reason, metrics=Metrics(time_ms=time_ms, expanded=expanded))
-
-
-def from_voxels(
-    planner: str,
-    space: CSpace,
-    voxels: np.ndarray,
-    *,
-    time_ms: float,
-    expanded: int,
-    cost: float | None = None,
-    expansion: np.ndarray | None = None,
-) -> PlanResult:
-    """Build a :class:`PlanResult` from a sequence of flat voxel indices."""
-    grid = space.grid
-    voxels = np.asarray(voxels, dtype=np.int64)
-    nt, ny, nx = grid.shape
-    k = voxels // (nx * ny)
-    j = (voxels // nx) % ny
-    i = voxels % nx
-    xs = grid.bounds[0] + (i + 0.5) * grid.resolution
-    ys = grid.bounds[1] + (j + 0.5) * grid.resolution
-    thetas = k * grid.theta_step_deg
-    path = np.column_stack([xs, ys, thetas]).round(9).tolist()
-    directions = directions_of(voxels, nt, ny, nx)
-    if np.any(directions < 0):
-        raise AssertionError(f"{planner}: consecutive path voxels are not neighbours")
-    segments: list[Segment] = []
-    start = 0
-    for index in range(1, len(directions) + 1):
-        if index == len(directions) or directions[index] != directions[start]:
-            segments.append(
-                # built from checked voxels: no validation pass (hundreds per path)
-                Segment.model_construct(direction=DIRECTIONS[directions[start]], moves=index - start,
-                                        start=path[start], end=path[index])
-            )
-            start = index
-    translations = int(np.count_nonzero(directions < 4))
-    rotations = len(directions) - translations
-    metrics = Metrics(
-        reconfigurations=max(len(segments) - 1, 0),
-        length=translations * grid.resolution,
-        rotation_deg=rotations * grid.theta_step_deg,
-        moves=len(directions),
-        time_ms=time_ms,
-        expanded=expanded,
-        cost=cost,
-    )
-    result = PlanResult(planner=planner, found=True, path=path, segments=segments, metrics=metrics)
-    if expansion is not None:
-        result.expansion = [list(space.voxel(v)) for v in expansion]
-    result._voxels = voxels
-    return result

@@ -1,9 +1,21 @@
-"""The planner registry: every planner with its id, paper, robot kinds and parameters.
+"""The planner registry: every planner with its id, family, paper, robot kinds, space and parameters.
 
-A planner is a function ``plan(problem, space, params) -> PlanResult``; it never
-reads files, databases or the network.  Its ``params`` is an instance of the
-planner's pydantic model, whose JSON schema is what ``GET /planners`` serves.
-Families register themselves with :func:`register` when their module is imported.
+A planner is a function ``plan(problem, space, params, prepared) -> PlanResult``; it
+never reads files, databases or the network.
+
+* ``problem`` is the frozen :class:`~planlab.core.problem.Problem` (environment,
+  space, asked start and goal), ``space`` the space it plans in (its spec's ``space``
+  kind: ``se2_lattice`` is the box's C-space; later ``grid2d``, ``continuous``,
+  ``torus``, ``joint_space``, ``space_time``, ``fleet``);
+* ``params`` an instance of the planner's pydantic model, whose JSON schema is what
+  ``GET /planners`` serves;
+* ``prepared`` what its family's ``prepare(problem, space, needs, verifier=, cache=)``
+  returned for this query (None for a family without one): the work the family's
+  planners share, done once per query by the pipeline and cached per goal.  It may
+  refuse the query for all of them (``prepared.refusal``) and finishes each result
+  (``prepared.complete(result)``: the box family adds its connecting moves).
+
+Families register themselves with :func:`register` when their package is imported.
 """
 
 from __future__ import annotations
@@ -37,8 +49,15 @@ class PlannerSpec:
     params_model: type[PlannerParams]
     plan: Callable
     family: str
-    #: The per-goal fields the planner reads (``"wavefront"``, ``"links"``): the pipeline
-    #: prepares them before the search, once per goal, from its cache.
+    #: Planners of a family that share a module and its search (``astar``: A*C and A*RR);
+    #: the workbench re-plans each group in a lane of its own.
+    group: str = ""
+    #: The kind of space the planner plans in (see the module docstring).
+    space: str = "se2_lattice"
+    #: The family's per-query shared work (see the module docstring); None: nothing shared.
+    prepare: Callable | None = None
+    #: What of the query the planner reads from ``prepare`` (the box family: the goal's
+    #: ``"wavefront"``, ``"links"``), computed before the search, once per goal.
     needs: tuple[str, ...] = ()
 
     def parse_params(self, params: dict | None) -> PlannerParams:
@@ -55,6 +74,8 @@ class PlannerSpec:
             "id": self.id,
             "title": self.title,
             "family": self.family,
+            "group": self.group or self.family,
+            "space": self.space,
             "paper": self.paper,
             "section": self.section,
             "robot_kinds": list(self.robot_kinds),
@@ -71,6 +92,27 @@ def register(spec: PlannerSpec) -> PlannerSpec:
         raise ValueError(f"planner id {spec.id!r} registered twice")
     PLANNERS[spec.id] = spec
     return spec
+
+
+def arrange(ids) -> None:
+    """Put the registered planners ``ids`` in this order (where the first of them stands): the order of ``all``."""
+    ids = list(ids)
+    keys = list(PLANNERS)
+    at = min(keys.index(pid) for pid in ids)
+    rest = [pid for pid in keys if pid not in ids]
+    ordered = rest[:at] + ids + rest[at:]
+    specs = dict(PLANNERS)
+    PLANNERS.clear()
+    PLANNERS.update((pid, specs[pid]) for pid in ordered)
+
+
+def family_of(family: str) -> list[str]:
+    """The ids of a family's planners, in registration order; :class:`InvalidInput` for an unknown family."""
+    ids = [pid for pid, spec in PLANNERS.items() if spec.family == family]
+    if not ids:
+        known = ", ".join(dict.fromkeys(spec.family for spec in PLANNERS.values()))
+        raise InvalidInput("family", f"unknown planner family {family!r}; known: {known}")
+    return ids
 
 
 def get_planner(planner_id: str) -> PlannerSpec:

@@ -201,6 +201,7 @@ class Service:
         queries: list[dict] | None = None,
         params: dict | None = None,
         mode: str = "exact",
+        family: str | None = None,
         sync: bool = False,
     ) -> dict:
         """Validate and submit a planning job; ``sync``: a caller will :meth:`await_result` it."""
@@ -222,6 +223,7 @@ class Service:
             "queries": [{"start": list(q["start"]), "goal": list(q["goal"])} for q in queries] if queries else None,
             "params": params or {},
             "mode": mode,
+            "family": family,
             "max_voxels": self.settings.max_voxels,
         }
         self._validate_plan(env, request)
@@ -232,7 +234,7 @@ class Service:
         try:
             validate_plan(env, request["planners"], resolution=request["resolution"], theta_steps=request["theta_steps"],
                           queries=queries, params=request["params"], mode=request["mode"],
-                          max_voxels=request["max_voxels"])
+                          max_voxels=request["max_voxels"], family=request.get("family"))
         except InvalidInput as error:
             raise refine(error) from None
 

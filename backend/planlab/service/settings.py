@@ -6,6 +6,8 @@ import os
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
+from ..core.limits import DEFAULT_MAX_VOXELS
+
 #: The C-space cache's byte budget by default: a laptop's disk takes it without notice.
 DEFAULT_CACHE_MAX_BYTES = 2 * 1024**3
 #: Seconds between two background integrity checks of the SQLite file (PRAGMA quick_check).
@@ -34,7 +36,7 @@ class Settings:
     max_queued_jobs: int = 256
     max_body_bytes: int = 5 * 1024 * 1024
     max_vertices: int = 10_000
-    max_voxels: int = 50_000_000
+    max_voxels: int = DEFAULT_MAX_VOXELS
     max_queries: int = 1000
     api_token: str | None = None
     cors_origins: tuple[str, ...] = ()
@@ -54,7 +56,7 @@ class Settings:
             job_timeout_s=_float("PLANLAB_JOB_TIMEOUT_S", 300.0),
             max_queued_jobs=_int("PLANLAB_MAX_QUEUED_JOBS", 256),
             max_body_bytes=_int("PLANLAB_MAX_BODY_BYTES", 5 * 1024 * 1024),
-            max_voxels=_int("PLANLAB_MAX_VOXELS", 50_000_000),
+            max_voxels=_int("PLANLAB_MAX_VOXELS", DEFAULT_MAX_VOXELS),
             api_token=environ.get("PLANLAB_API_TOKEN") or None,
             cache_max_bytes=_int("PLANLAB_CACHE_MAX_BYTES", DEFAULT_CACHE_MAX_BYTES),
             cors_origins=tuple(o.strip() for o in environ.get("PLANLAB_CORS_ORIGINS", "").split(",") if o.strip()),

@@ -17,9 +17,10 @@ import numpy as np
 
 from ..core.cspace import CSpace
 from ..core.environment import parse_environment
-from ..core.grid import make_grid
+from ..core.grid import DEFAULT_MAX_VOXELS, make_grid
 from ..core.problem import make_problem
 from ..pipeline import GOAL_FIELDS
+from ..planners.box_pushing._query import voxel_query
 from .cache import CSpaceCache, pack
 
 Progress = Callable[[float, str], None]
@@ -41,7 +42,7 @@ def worker_cache(directory: str | None) -> CSpaceCache:
 def _space(payload: dict, progress: Progress):
     env = parse_environment(payload["environment"])
     grid = make_grid(env, payload.get("resolution"), payload.get("theta_steps"),
-                     max_voxels=payload.get("max_voxels", 50_000_000))
+                     max_voxels=payload.get("max_voxels", DEFAULT_MAX_VOXELS))
     progress(0.0, "looking up the C-space cache")
     nt, ny, nx = grid.shape
     space, status = worker_cache(payload.get("cache_dir")).get_or_build(
@@ -73,7 +74,8 @@ def plan(payload: dict, progress: Progress) -> dict:
     document = run_plan(
         env, payload["planners"], resolution=payload.get("resolution"), theta_steps=payload.get("theta_steps"),
         queries=queries, params=params, mode=payload.get("mode", "exact"),
-        max_voxels=payload.get("max_voxels", 50_000_000), provider=cache.get_or_build, progress=progress,
+        max_voxels=payload.get("max_voxels", DEFAULT_MAX_VOXELS), family=payload.get("family"),
+        provider=cache.get_or_build, progress=progress,
         with_expansion=with_expansion,
     )
     if with_expansion:  # only the planners that recorded one carry the key
@@ -101,10 +103,11 @@ def wavefront(payload: dict, progress: Progress) -> dict:
     env, space, status = _space(payload, progress)
     progress(0.5, "wavefront")
     problem = make_problem(env, space, None, payload["goal"])
-    problem.field_provider = GOAL_FIELDS  # shared with this worker's plan jobs to the same goal
-    values = np.ascontiguousarray(problem.wavefront.reshape(space.grid.shape), dtype=np.int32)
+    # the goal voxel holds the goal; the field is shared with this worker's plan jobs to the same goal
+    query = voxel_query(space, space.grid.voxel_of(problem.goal), space.grid.voxel_of(problem.goal), cache=GOAL_FIELDS)
+    values = np.ascontiguousarray(query.wavefront.reshape(space.grid.shape), dtype=np.int32)
     return {"shape": list(values.shape), "values": zlib.compress(values.tobytes(), 1), "cache": status,
-            "goal_voxel": list(problem.goal_voxel)}
+            "goal_voxel": list(query.goal_voxel)}
 
 
 def bench_task(payload: dict, progress: Progress) -> dict:

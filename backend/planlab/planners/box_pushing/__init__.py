@@ -7,9 +7,11 @@ Each module holds its planners and their compiled kernels: :mod:`.wavefront_desc
 
 from __future__ import annotations
 
+from ..registry import arrange
 from . import astar, route_graph, wavefront_descent  # noqa: F401  (registration)
 
-#: The seven heuristics of the box-pushing paper, in the paper's order (Table 1).
+#: The seven heuristics of the box-pushing paper, in the paper's order (Table 1): the order of ``all``.
 BOX_PUSHING = ("wrn", "wpn", "astar_c", "astar_rr", "tcmr", "tclv", "rg")
+arrange(BOX_PUSHING)
 
 __all__ = ["BOX_PUSHING"]

@@ -46,9 +46,10 @@ import numpy as np
 from numba import njit
 from pydantic import Field
 
-from ...core.result import PlanResult, from_voxels, not_found
-from ._common import PAPER, grid_args
-from ..registry import PlannerParams, PlannerSpec, register
+from ...core.result import PlanResult, not_found
+from ._common import from_voxels, grid_args, register_box_planner
+from ._query import LatticeQuery
+from ..registry import PlannerParams
 from ...core.lattice import EDGE_T, EDGE_X, EDGE_Y, UNREACHED, VOXEL, enlarged, neighbours, ray_next, sparse_index, sparse_member, sparse_value, unsafe_step
 from ...core.search import astar_distance
 
@@ -455,19 +456,14 @@ class AstarRRParams(PlannerParams):
 NO_FIELD = np.empty(0, dtype=np.int32)
 
 
-def _blocked(problem) -> str | None:
-    """Why no path exists; A* does not need the wavefront, but shares its diagnosis."""
-    return problem.unreachable_reason
-
-
-def plan_astar_c(problem, space, params: AstarCParams) -> PlanResult:
+def plan_astar_c(problem, space, params: AstarCParams, query: LatticeQuery) -> PlanResult:
     started = time.perf_counter()
-    if reason := _blocked(problem):
+    if reason := query.unreachable_reason:  # shared with the other planners of the query
         return not_found("astar_c", reason)
     bits, nt, ny, nx = grid_args(space)
-    hfield = problem.wavefront if params.heuristic == "wavefront" else NO_FIELD
+    hfield = query.wavefront if params.heuristic == "wavefront" else NO_FIELD
     voxels, cost, expanded, order = astar_distance(
-        bits, problem.start_flat, problem.goal_flat, nt, ny, nx,
+        bits, query.start_flat, query.goal_flat, nt, ny, nx,
         params.translation_cost, params.rotation_cost, params.record_expansion,
         hfield, min(params.translation_cost, params.rotation_cost), sparse_index("astar_c", nt * ny * nx),
     )
@@ -478,14 +474,14 @@ def plan_astar_c(problem, space, params: AstarCParams) -> PlanResult:
                        expansion=order if params.record_expansion else None)
 
 
-def plan_astar_rr(problem, space, params: AstarRRParams) -> PlanResult:
+def plan_astar_rr(problem, space, params: AstarRRParams, query: LatticeQuery) -> PlanResult:
     started = time.perf_counter()
-    if reason := _blocked(problem):
+    if reason := query.unreachable_reason:  # shared with the other planners of the query
         return not_found("astar_rr", reason)
     bits, nt, ny, nx = grid_args(space)
-    links = problem.links  # fewest straight segments to the goal: the exact turn count, and the pruning bound
+    links = query.links  # fewest straight segments to the goal: the exact turn count, and the pruning bound
     voxels, turns, moves, expanded, order = astar_turns(
-        bits, problem.start_flat, problem.goal_flat, nt, ny, nx, params.record_expansion, links,
+        bits, query.start_flat, query.goal_flat, nt, ny, nx, params.record_expansion, links,
         sparse_index("astar_rr_states", 6 * nt * ny * nx), sparse_index("astar_rr_voxels", nt * ny * nx),
     )
     elapsed = (time.perf_counter() - started) * 1000.0
@@ -496,9 +492,9 @@ def plan_astar_rr(problem, space, params: AstarRRParams) -> PlanResult:
     return result
 
 
-register(PlannerSpec(id="astar_c", title="Classical A* (A*C)", paper=PAPER, section="4.4.4, 5.1",
-                     robot_kinds=("point", "polygon"), optimises="cost of moves (translation and rotation weights)",
-                     params_model=AstarCParams, plan=plan_astar_c, family="astar", needs=("wavefront",)))
-register(PlannerSpec(id="astar_rr", title="A* reducing reconfigurations (A*RR)", paper=PAPER, section="4.4.4",
-                     robot_kinds=("point", "polygon"), optimises="reconfigurations (optimal), then moves",
-                     params_model=AstarRRParams, plan=plan_astar_rr, family="astar", needs=("links",)))
+register_box_planner(id="astar_c", title="Classical A* (A*C)", section="4.4.4, 5.1",
+                     optimises="cost of moves (translation and rotation weights)",
+                     params_model=AstarCParams, plan=plan_astar_c, group="astar", needs=("wavefront",))
+register_box_planner(id="astar_rr", title="A* reducing reconfigurations (A*RR)", section="4.4.4",
+                     optimises="reconfigurations (optimal), then moves",
+                     params_model=AstarRRParams, plan=plan_astar_rr, group="astar", needs=("links",))

@@ -22,9 +22,9 @@ import time
 import numpy as np
 from numba import njit
 
-from ...core.result import PlanResult, from_voxels, not_found
-from ._common import PAPER, OrderedParams, grid_args
-from ..registry import PlannerSpec, register
+from ...core.result import PlanResult, not_found
+from ._common import OrderedParams, from_voxels, grid_args, register_box_planner
+from ._query import LatticeQuery
 from ...core.lattice import sparse_index, sparse_member, step, unsafe_step
 
 
@@ -122,12 +122,12 @@ class RgParams(OrderedParams):
     pass
 
 
-def plan_rg(problem, space, params: RgParams) -> PlanResult:
+def plan_rg(problem, space, params: RgParams, query: LatticeQuery) -> PlanResult:
     started = time.perf_counter()
-    if reason := problem.unreachable_reason:
+    if reason := query.unreachable_reason:
         return not_found("rg", reason)
     bits, nt, ny, nx = grid_args(space)
-    turns, dirs, expanded = route_graph(bits, problem.wavefront, problem.start_flat, nt, ny, nx,
+    turns, dirs, expanded = route_graph(bits, query.wavefront, query.start_flat, nt, ny, nx,
                                                 params.order_array(), sparse_index("rg", nt * ny * nx))
     voxels = expand_runs(turns, dirs, nt, ny, nx)
     result = from_voxels("rg", space, voxels, time_ms=(time.perf_counter() - started) * 1000.0, expanded=int(expanded))
@@ -135,6 +135,6 @@ def plan_rg(problem, space, params: RgParams) -> PlanResult:
     return result
 
 
-register(PlannerSpec(id="rg", title="Route graph (RG)", paper=PAPER, section="4.4.3 (Algorithm 1)",
-                     robot_kinds=("point", "polygon"), optimises="reconfigurations over paths of maximal downhill runs",
-                     params_model=RgParams, plan=plan_rg, family="route_graph", needs=("wavefront",)))
+register_box_planner(id="rg", title="Route graph (RG)", section="4.4.3 (Algorithm 1)",
+                     optimises="reconfigurations over paths of maximal downhill runs",
+                     params_model=RgParams, plan=plan_rg, group="route_graph", needs=("wavefront",))

@@ -32,9 +32,9 @@ import numpy as np
 from numba import njit
 from pydantic import Field
 
-from ...core.result import PlanResult, from_voxels, not_found
-from ._common import PAPER, OrderedParams, grid_args
-from ..registry import PlannerSpec, register
+from ...core.result import PlanResult, not_found
+from ._common import OrderedParams, from_voxels, grid_args, register_box_planner
+from ._query import LatticeQuery
 from ...core.lattice import step
 
 
@@ -138,7 +138,6 @@ def reach_descent(bits, dist, start, nt, ny, nx, order, privileged, bonus):
 
 # --------------------------------------------------------------------------- planners
 
-ROBOTS = ("point", "polygon")
 
 
 class WrnParams(OrderedParams):
@@ -166,21 +165,21 @@ def _finish(planner_id, space, voxels, started, expanded) -> PlanResult:
     return from_voxels(planner_id, space, voxels, time_ms=(time.perf_counter() - started) * 1000.0, expanded=expanded)
 
 
-def plan_wrn(problem, space, params: WrnParams) -> PlanResult:
+def plan_wrn(problem, space, params: WrnParams, query: LatticeQuery) -> PlanResult:
     started = time.perf_counter()
-    if reason := problem.unreachable_reason:
+    if reason := query.unreachable_reason:
         return not_found("wrn", reason)
     bits, nt, ny, nx = grid_args(space)
-    voxels = descend(bits, problem.wavefront, problem.start_flat, nt, ny, nx, params.order_array(), True, params.seed)
+    voxels = descend(bits, query.wavefront, query.start_flat, nt, ny, nx, params.order_array(), True, params.seed)
     return _finish("wrn", space, voxels, started, len(voxels))
 
 
-def plan_wpn(problem, space, params: WpnParams) -> PlanResult:
+def plan_wpn(problem, space, params: WpnParams, query: LatticeQuery) -> PlanResult:
     started = time.perf_counter()
-    if reason := problem.unreachable_reason:
+    if reason := query.unreachable_reason:
         return not_found("wpn", reason)
     bits, nt, ny, nx = grid_args(space)
-    voxels = descend(bits, problem.wavefront, problem.start_flat, nt, ny, nx, params.order_array(), False, 0)
+    voxels = descend(bits, query.wavefront, query.start_flat, nt, ny, nx, params.order_array(), False, 0)
     return _finish("wpn", space, voxels, started, len(voxels))
 
 
@@ -192,21 +191,21 @@ def privileged_layers(theta_steps: int, degrees: list[float]) -> np.ndarray:
     return mask
 
 
-def _reach_plan(planner_id, problem, space, params, privileged, bonus) -> PlanResult:
+def _reach_plan(planner_id, query, space, params, privileged, bonus) -> PlanResult:
     started = time.perf_counter()
-    if reason := problem.unreachable_reason:
+    if reason := query.unreachable_reason:
         return not_found(planner_id, reason)
     bits, nt, ny, nx = grid_args(space)
-    voxels = reach_descent(bits, problem.wavefront, problem.start_flat, nt, ny, nx, params.order_array(), privileged, bonus)
+    voxels = reach_descent(bits, query.wavefront, query.start_flat, nt, ny, nx, params.order_array(), privileged, bonus)
     return _finish(planner_id, space, voxels, started, len(voxels))
 
 
-def plan_tcmr(problem, space, params: TcmrParams) -> PlanResult:
-    return _reach_plan("tcmr", problem, space, params, np.zeros(space.grid.nt, dtype=np.bool_), 1.0)
+def plan_tcmr(problem, space, params: TcmrParams, query: LatticeQuery) -> PlanResult:
+    return _reach_plan("tcmr", query, space, params, np.zeros(space.grid.nt, dtype=np.bool_), 1.0)
 
 
-def plan_tclv(problem, space, params: TclvParams) -> PlanResult:
-    return _reach_plan("tclv", problem, space, params, privileged_layers(space.grid.nt, params.privileged_deg), params.bonus)
+def plan_tclv(problem, space, params: TclvParams, query: LatticeQuery) -> PlanResult:
+    return _reach_plan("tclv", query, space, params, privileged_layers(space.grid.nt, params.privileged_deg), params.bonus)
 
 
 for _id, _title, _section, _optimises, _model, _plan in (
@@ -215,6 +214,5 @@ for _id, _title, _section, _optimises, _model, _plan in (
     ("tcmr", "Trajectory computation with reaching measure (TCMR)", "4.4.1", "reconfigurations, greedily, among shortest-move paths", TcmrParams, plan_tcmr),
     ("tclv", "Trajectory computation with layer validation (TCLV)", "4.4.2", "reconfigurations, greedily, preferring privileged orientations", TclvParams, plan_tclv),
 ):
-    register(PlannerSpec(id=_id, title=_title, paper=PAPER, section=_section, robot_kinds=ROBOTS,
-                         optimises=_optimises, params_model=_model, plan=_plan, family="wavefront_descent",
-                         needs=("wavefront",)))
+    register_box_planner(id=_id, title=_title, section=_section, optimises=_optimises, params_model=_model, plan=_plan, group="wavefront_descent",
+                         needs=("wavefront",))
