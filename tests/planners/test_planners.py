@@ -270,7 +270,7 @@ def test_registry_describes_every_planner_with_a_schema():
     for pid, spec in PLANNERS.items():  # what every planner's description holds
         described = spec.describe()
         assert set(described) == {"id", "title", "family", "group", "space", "paper", "section", "robot_kinds",
-                                  "optimises", "params_schema"}, pid
+                                  "optimises", "metrics", "params_schema"}, pid
         assert described["id"] == pid and all(isinstance(described[key], str) and described[key]
                                               for key in ("title", "family", "paper", "section", "optimises")), pid
         assert described["robot_kinds"] and set(described["robot_kinds"]) <= {"point", "polygon"}, pid

@@ -59,6 +59,8 @@ class PlannerSpec:
     #: What of the query the planner reads from ``prepare`` (the box family: the goal's
     #: ``"wavefront"``, ``"links"``), computed before the search, once per goal.
     needs: tuple[str, ...] = ()
+    #: The family's own figures in ``PlanResult.metrics``, beside the common ones.
+    metrics: tuple[str, ...] = ()
 
     def parse_params(self, params: dict | None) -> PlannerParams:
         try:
@@ -80,6 +82,7 @@ class PlannerSpec:
             "section": self.section,
             "robot_kinds": list(self.robot_kinds),
             "optimises": self.optimises,
+            "metrics": list(self.metrics),
             "params_schema": self.params_model.model_json_schema(),
         }
 
