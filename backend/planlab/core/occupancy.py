@@ -57,9 +57,8 @@ from .errors import InvalidInput
 from .geometry import DISC_SIDES, disc_polygon
 from .grid import make_grid
 
-# Everything this module takes from the shared kernels, in one place (the kernels are being
-# split into modules: repoint this import and nothing else).
-from .kernels import EDGE_X, EDGE_Y, VOXEL, minkowski_merge, minkowski_sum, raster_convex
+from .cspace_kernels import minkowski_merge, minkowski_sum, raster_convex
+from .lattice import EDGE_X, EDGE_Y, VOXEL
 
 #: Move names, indexed by the bit of ``moves`` that says the move is free.
 MOVE_NAMES = ("E", "N", "W", "S", "NE", "NW", "SW", "SE")
