@@ -167,7 +167,6 @@ def unsafe_step(flat, d, nt, ny, nx):
 @njit(cache=True)
 def directions_of(path, nt, ny, nx):
     """The direction index of each move of a voxel sequence (-1 if two voxels are not neighbours)."""
-    plane = ny * nx
     out = np.empty(max(path.shape[0] - 1, 0), dtype=np.int8)
     for idx in range(path.shape[0] - 1):
         out[idx] = -1

@@ -70,14 +70,10 @@ def wavefront(bits, goal, nt, ny, nx):
 @njit(cache=True)
 def heap_push(keys, ties, vals, size, key, tie, val):
     if size == keys.shape[0]:
-        grow = keys.shape[0] * 2
-        nk = np.empty(grow)
-        nt_ = np.empty(grow)
-        nv = np.empty(grow, dtype=np.int64)
-        nk[:size] = keys[:size]
-        nt_[:size] = ties[:size]
-        nv[:size] = vals[:size]
-        keys, ties, vals = nk, nt_, nv
+        grow = max(2 * size, 16)
+        keys = enlarged(keys, size, grow)
+        ties = enlarged(ties, size, grow)
+        vals = enlarged(vals, size, grow)
     pos = size
     while pos > 0:
         up = (pos - 1) >> 1
@@ -214,14 +210,25 @@ def astar_distance(bits, start, goal, nt, ny, nx, w_move, w_turn, record, hfield
             keys, ties, vals, size = heap_push(keys, ties, vals, size, cost + h, -cost, nb)
     if not found:
         return np.empty(0, dtype=np.int64), np.inf, expanded, order[: min(expanded, record)]
-    path_count = 1
+    path = backtrack(slot, members, count, came, start, goal)
+    return path, g[sparse_member(slot, members, count, goal)], expanded, order[: min(expanded, record)]
+
+
+@njit(cache=True)
+def backtrack(slot, members, count, came, start, goal):
+    """The path ``start .. goal`` from a predecessor map kept in a sparse set.
+
+    ``came[p]`` is the predecessor of ``members[p]`` (the start is its own); the set's
+    index is ``slot`` with ``count`` members (see :func:`planlab.core.lattice.sparse_index`).
+    """
+    length = 1
     v = goal
     while v != start:
         v = came[sparse_member(slot, members, count, v)]
-        path_count += 1
-    path = np.empty(path_count, dtype=np.int64)
+        length += 1
+    path = np.empty(length, dtype=np.int64)
     v = goal
-    for idx in range(path_count - 1, -1, -1):
+    for idx in range(length - 1, -1, -1):
         path[idx] = v
         v = came[sparse_member(slot, members, count, v)]
-    return path, g[sparse_member(slot, members, count, goal)], expanded, order[: min(expanded, record)]
+    return path

@@ -310,7 +310,6 @@ def astar_turns(bits, start, goal, nt, ny, nx, record, links, slot, vslot):
         for q in range(n_seeds):
             moves_keys[q] = key[seeds[q]] & low
         seeds = seeds[:n_seeds][np.argsort(moves_keys, kind="mergesort")]
-        level_key = np.int64(level) << 32
         n_next = 0
         head = 0
         tail = 0
@@ -388,13 +387,9 @@ def astar_turns(bits, start, goal, nt, ny, nx, record, links, slot, vslot):
                 else:
                     if count == capacity:
                         capacity *= 2
-                        grown_m = np.empty(capacity, dtype=np.int64)
-                        grown_k = np.empty(capacity, dtype=np.int64)
-                        grown_c = np.empty(capacity, dtype=np.int8)
-                        grown_m[:count] = members[:count]
-                        grown_k[:count] = key[:count]
-                        grown_c[:count] = came[:count]
-                        members, key, came = grown_m, grown_k, grown_c
+                        members = enlarged(members, count, capacity)
+                        key = enlarged(key, count, capacity)
+                        came = enlarged(came, count, capacity)
                     pt = count
                     slot[t] = pt
                     members[pt] = t
@@ -403,16 +398,12 @@ def astar_turns(bits, start, goal, nt, ny, nx, record, links, slot, vslot):
                 came[pt] = din
                 if d == din:
                     if tail == fifo.shape[0]:
-                        grown = np.empty(2 * tail, dtype=np.int64)
-                        grown[:tail] = fifo[:tail]
-                        fifo = grown
+                        fifo = enlarged(fifo, tail, 2 * tail)
                     fifo[tail] = pt
                     tail += 1
                 else:
                     if n_next == next_seeds.shape[0]:
-                        grown = np.empty(2 * n_next, dtype=np.int64)
-                        grown[:n_next] = next_seeds[:n_next]
-                        next_seeds = grown
+                        next_seeds = enlarged(next_seeds, n_next, 2 * n_next)
                     next_seeds[n_next] = pt
                     n_next += 1
         seeds, next_seeds = next_seeds, seeds
