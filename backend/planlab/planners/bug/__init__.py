@@ -1,0 +1,12 @@
+"""Bug algorithms (Bug1, Bug2) in continuous space for point and disc robots.
+
+From the obstacle-avoidance survey (``obstacle-avoidance-algorithms-survey``, section
+"C. BUG Algorithm"): straight toward the goal, wall following at a distance threshold
+when blocked.  :mod:`.bug` states the readings chosen.  Not registered as planners yet:
+each function takes raw polygons, bounds, start, goal and the robot's radius and returns
+a :class:`~.bug.BugResult`.
+"""
+
+from .bug import BugResult, bug1, bug2, offset_boundaries
+
+__all__ = ["BugResult", "bug1", "bug2", "offset_boundaries"]
