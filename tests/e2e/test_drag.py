@@ -4,6 +4,8 @@ The checked planners re-plan while the handle moves (several requests, numbered 
 order) and once more for the released pose; the metrics table shows the new answers and
 every drawn path ends exactly at the new goal. A goal dragged into an obstacle gets the
 API's 422 next to the handle, naming the obstacle, and the last valid paths stay, greyed.
+Each test uploads an environment of its own through the tab (which resets the tab's draft,
+handles and results), so that the tests run alone or in any order.
 """
 
 from __future__ import annotations
@@ -15,29 +17,35 @@ import pytest
 from planlab_workbench._compare import STALE_COLOUR
 from planlab_workbench._handles import handle_size
 
-from ._page import OPEN_TIMEOUT_S, check_only, drag, open_environment, open_tab, wait_for_camera, wait_until, world_to_screen
+from ._page import (OPEN_TIMEOUT_S, check_only, drag, open_environment, open_tab, plan_in_tab, unique, upload_in_tab,
+                    wait_for_camera, wait_until, world_to_screen)
 from .test_workbench import ROOM
 
 pytestmark = pytest.mark.e2e
 
 DRAGGED = {**ROOM, "name": "e2e-drag", "goal": [88, 48, 0], "grid": {"resolution": 2.0, "theta_steps": 24}}
+#: Ten metres further left the goal's box reaches over the pillar's x range [62, 72]: pulled down, it hits it.
+OVER_THE_PILLAR = {**DRAGGED, "name": "e2e-drag-pillar", "goal": [78, 48, 0]}
 PLANNERS = ("wpn", "tcmr", "astar_rr", "rg")
 
 
 @pytest.fixture(scope="module")
-def dragged(client):
-    return client.upload_environment(DRAGGED)
+def shared(browser, workbench, client):
+    page, session = open_environment(browser, workbench, client.upload_environment(DRAGGED)["id"])
+    yield page, session
+    page.close()
 
 
-@pytest.fixture(scope="module")
-def tab(browser, workbench, dragged):
-    page, session = open_environment(browser, workbench, dragged["id"])
-    wait_until(lambda: session.handles.handle("goal") is not None, OPEN_TIMEOUT_S, message="the goal's handle")
+def _tab(shared, document: dict, folder):
+    """The module's tab on a fresh copy of ``document``, the Compare tab shown with PLANNERS checked."""
+    page, session = shared
+    draft = upload_in_tab(page, session, {**document, "name": unique(document["name"])}, folder)
+    wait_until(lambda: session.handles.handle("goal") is not None and session.draft is draft, OPEN_TIMEOUT_S,
+               message="the goal's handle")
     open_tab(page, "Compare")
     check_only(page, session, PLANNERS)
     wait_for_camera(session, (50, 30, 0))
-    yield page, session
-    page.close()
+    return page, session
 
 
 def _drag_goal_along_x(page, session, metres: float) -> None:
@@ -52,11 +60,9 @@ def _table_text(page) -> str:
     return page.locator("table").filter(has_text="verified").inner_text()
 
 
-def test_dragging_the_goal_replans_and_every_path_ends_at_the_new_goal(tab, client, screenshots):
-    page, session = tab
-    page.get_by_role("button", name="Plan").click()
-    wait_until(lambda: session.result is not None and {e["planner"] for e in session.result["results"]} == set(PLANNERS),
-               120, message="the first plan")
+def test_dragging_the_goal_replans_and_every_path_ends_at_the_new_goal(shared, client, tmp_path, screenshots):
+    page, session = _tab(shared, DRAGGED, tmp_path)
+    plan_in_tab(page, session, PLANNERS)
     page.locator("table").filter(has_text="verified").wait_for()
     before_table, before_sent = _table_text(page), len(session.replanner.sent)
 
@@ -88,8 +94,9 @@ def test_dragging_the_goal_replans_and_every_path_ends_at_the_new_goal(tab, clie
     page.screenshot(path=str(screenshots / "40-drag-goal.png"))
 
 
-def test_a_goal_dragged_into_an_obstacle_shows_why_and_greys_the_last_paths(tab, screenshots):
-    page, session = tab
+def test_a_goal_dragged_into_an_obstacle_shows_why_and_greys_the_last_paths(shared, tmp_path, screenshots):
+    page, session = _tab(shared, OVER_THE_PILLAR, tmp_path)
+    plan_in_tab(page, session, PLANNERS)  # paths to grey, whichever poses on the way down the API answers
     # The pillar is [62, 72] x [8, 22]: pull the goal down onto it along y (the handle's y arrow).
     x, y, _ = session.draft.environment["goal"]
     grab = y + 0.6 * handle_size(session.draft.environment["robot"])
@@ -105,7 +112,7 @@ def test_a_goal_dragged_into_an_obstacle_shows_why_and_greys_the_last_paths(tab,
     shown = session.view.shown["paths"]
     refused = session.draft.environment["goal"]
     ends = {tuple(p["end"]) for p in shown.values()}
-    # The paths of the last pose the API accepted on the way down stay, greyed.
+    # The paths of the last pose the API accepted (on the way down, or the plan's) stay, greyed.
     assert set(shown) == set(PLANNERS) and len(ends) == 1 and list(ends.pop()) != refused
     assert all(p["stale"] and p["colour"] == STALE_COLOUR for p in shown.values())
     page.wait_for_timeout(800)

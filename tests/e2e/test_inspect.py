@@ -3,26 +3,28 @@
 One page on a coarse grid (2 m cells, 24 θ-layers) so that every job is small: the
 C-space built as a job with progress, the wavefront colour map, the 3-D voxel stack,
 the box animated along a path, the search replay and the benchmark panel. A failed
-C-space build runs against an API of its own with a short job time limit. Each step
-is checked in the tab's server-side state and the API, and writes a screenshot.
+C-space build runs against an API of its own with a short job time limit. Each test on the
+shared page first puts back what it uses (the file's grid, layer 0, overlays off, its own
+plan), so that the tests run alone or in any order. Each step is checked in the tab's
+server-side state and the API, and writes a screenshot.
 """
 
 from __future__ import annotations
 
 import re
-import shutil
-import tempfile
-from pathlib import Path
+from datetime import datetime
 
 import numpy as np
 import pytest
 
-from planlab_workbench import Workbench
+from planlab.api.routes_jobs import EVENT_POLL_S
+from planlab.client import Client
 from planlab_workbench import _geometry as geo
 
-from ._page import (OPEN_TIMEOUT_S, canvas_box, check_only, canvas_png, changed_fraction, choose, open_environment, open_page, open_tab, session_of, set_number,
-                    set_slider, wait_for_camera, wait_for_layer, wait_until, world_to_screen)
-from .conftest import ApiProcess, free_port
+from ._page import (canvas_box, canvas_png, changed_fraction, choose, job_ended, new_job, open_environment, open_folder,
+                    open_tab, plan_in_tab, set_number, set_slider, wait_for_camera, wait_for_layer, wait_until,
+                    world_to_screen)
+from .conftest import CLIENT_TIMEOUT_S, running_api, running_workbench
 from .test_workbench import ROOM
 
 pytestmark = pytest.mark.e2e
@@ -45,51 +47,76 @@ def tab(browser, workbench, inspected):
     page.close()
 
 
-def _last_job(session, before: set[str]) -> str:
-    return wait_until(lambda: next((job for job in session.job_updates if job not in before), None), 30,
-                      message="the tab to follow a new job")
-
-
-def _ended(session, job_id: str, status: str, timeout: float = 60.0) -> list[dict]:
-    wait_until(lambda: any(u["status"] in ("succeeded", "failed", "cancelled") for u in session.job_updates[job_id]),
-               timeout, message=f"job {job_id} to end")
-    updates = session.job_updates[job_id]
-    assert updates[-1]["status"] == status, updates
-    return updates
-
-
-def _build(page, session) -> tuple[str, list[dict]]:
+def _build(page, session, timeout: float = 60.0) -> tuple[str, list[dict]]:
     before = set(session.job_updates)
     page.get_by_role("button", name="Build C-space").click()
-    job_id = _last_job(session, before)
-    return job_id, _ended(session, job_id, "succeeded")
+    job_id = new_job(session, before)
+    return job_id, job_ended(session, job_id, "succeeded", timeout)
+
+
+def _set_grid(page, session, resolution: float, theta_steps: int) -> None:
+    set_number(page, "Resolution", resolution)
+    set_number(page, "θ steps", theta_steps)
+    wait_until(lambda: session.gui_resolution.value == resolution and session.gui_theta_steps.value == theta_steps, 30,
+               message=f"the grid {resolution} m x {theta_steps}")
+
+
+def _reset(page, session, inspected) -> None:
+    """Put back what the tests below change on the shared tab: the file's grid (built and shown: a cache hit), θ layer 0,
+    no wavefront, no voxel stack, the camera looking straight down; the C-space tab shown."""
+    open_tab(page, "C-space")
+    for label, handle in (("Wavefront of the goal", session.gui_wavefront), ("3-D voxel stack", session.gui_stack)):
+        if handle.value:
+            page.get_by_label(label, exact=True).uncheck()
+            wait_until(lambda: not handle.value, 30, message=f"{label} off")
+    if (session.gui_resolution.value, session.gui_theta_steps.value) != (GRID["resolution"], GRID["theta_steps"]):
+        _set_grid(page, session, GRID["resolution"], GRID["theta_steps"])
+        _build(page, session)  # the layer slider and the layer shown follow a build
+    if session.gui_layer.value != 0:
+        set_slider(page, "θ layer", 0)
+    wait_until(lambda: session.gui_layer.value == 0 and session.gui_layer.max == GRID["theta_steps"] - 1
+               and session.view.shown["layer"] == 0 and session.view.shown.get("layer_of") == (inspected["id"], 1)
+               and session.layer is not None and session.layer["shape"] == [30, 50]
+               and not session.view.shown["wavefront"] and not session.view.shown["stack_visible"], 60,
+               message="layer 0 of the file's grid, without overlays")
+    wait_for_camera(session, (50, 30, 0))
+
+
+def _seconds(start: str, end: str) -> float:
+    return (datetime.fromisoformat(end) - datetime.fromisoformat(start)).total_seconds()
 
 
 def test_build_cspace_is_a_job_whose_progress_the_page_follows(tab, client, inspected, screenshots):
     page, session = tab
-    for label, value in (("Resolution", "0.1"), ("θ steps", "72")):  # 72 x 600 x 1000 voxels: a job of a while
-        set_number(page, label, value)
-    wait_until(lambda: session.gui_resolution.value == 0.1 and session.gui_theta_steps.value == 72, 30,
-               message="the fine grid")
-    job_id, updates = _build(page, session)  # a grid the API has not built yet: a cache miss
+    _reset(page, session, inspected)
+    # 72 x 600 x 1000 voxels: a job of a while, and a grid nothing else in the session builds on this geometry (the
+    # C-space cache is the API's, shared by every module): a cache miss.
+    _set_grid(page, session, 0.1, 72)
+    job_id, updates = _build(page, session, timeout=180)
     job = client.job(job_id)
     assert job["kind"] == "cspace" and job["status"] == "succeeded" and job["environment_id"] == inspected["id"]
     summary = client.result(job_id)
     assert summary["grid"]["shape"] == [72, 600, 1000] and summary["cache"] == "miss"
     assert updates[-1]["progress"] == pytest.approx(1.0) and updates[-1]["message"] == job["message"]
-    # The page followed the running job: its progress and the worker's messages, before the end.
+    # The page followed the job's event stream: states in order, progress never going back, the worker's messages.
+    order = {"queued": 0, "running": 1, "succeeded": 2}
+    assert [order[u["status"]] for u in updates] == sorted(order[u["status"]] for u in updates), updates
+    assert [u["progress"] for u in updates] == sorted(u["progress"] for u in updates), updates
     running = [u for u in updates[:-1] if u["status"] == "running"]
-    assert running and all(0.0 <= u["progress"] < 1.0 and u["message"] for u in running), updates
+    assert all(0.0 <= u["progress"] < 1.0 and u["message"] for u in running), updates
+    # Whether the page saw it running depends on how fast the build is (about 0.6 s on an idle machine): the stream
+    # looks at the job every EVENT_POLL_S (50 ms). It must have, when the page was listening before the job ended (its first update
+    # is not the end) and the job ran for ten of the stream's looks or more (its own timestamps say how long).
+    ran_s = _seconds(job["started_at"], job["finished_at"])
+    if updates[0]["status"] != "succeeded" and ran_s >= 10 * EVENT_POLL_S:
+        assert running, (ran_s, updates)
     page.get_by_text(re.compile(r"C-space 72 × 600 × 1000 ready \(cache miss")).wait_for()
     assert session.gui_layer.max == 71
     wait_until(lambda: session.view.shown["layer"] == 0 and session.view.shown.get("layer_cells")
                and session.layer["shape"] == [600, 1000], 30, message="layer 0 of the built grid")
     page.screenshot(path=str(screenshots / "20-cspace-build.png"))
 
-    for label, value in (("Resolution", "2"), ("θ steps", "24")):  # back to the file's grid, built when the page opened
-        set_number(page, label, value)
-    wait_until(lambda: session.gui_resolution.value == 2 and session.gui_theta_steps.value == 24, 30,
-               message="the file's grid")
+    _set_grid(page, session, GRID["resolution"], GRID["theta_steps"])  # the file's grid, built when the page opened
     job_id, updates = _build(page, session)
     assert client.result(job_id)["cache"] == "hit"
     page.get_by_text(re.compile(r"C-space 24 × 30 × 50 ready \(cache hit")).wait_for()
@@ -101,36 +128,23 @@ def test_build_cspace_is_a_job_whose_progress_the_page_follows(tab, client, insp
 @pytest.fixture
 def strict_api():
     """An API of its own whose jobs may run 0.1 s: a fine C-space build goes over it and fails."""
-    data_dir = Path(tempfile.mkdtemp(prefix="planlab-e2e-strict-"))
-    process = ApiProcess(data_dir, PLANLAB_JOB_TIMEOUT_S="0.1", PLANLAB_WORKERS="1")
-    process.start()
-    bench = Workbench(process.url, port=free_port()).start()
-    yield process, bench
-    bench.stop()
-    process.stop()
-    shutil.rmtree(data_dir, ignore_errors=True)
+    with running_api("planlab-e2e-strict-", PLANLAB_JOB_TIMEOUT_S="0.1", PLANLAB_WORKERS="1") as process:
+        with running_workbench(process) as bench:
+            yield process, bench
 
 
 def test_a_failed_cspace_build_shows_the_api_error(strict_api, browser, screenshots):
     api, bench = strict_api
-    from planlab.client import Client
-
-    with Client(api.url) as strict:
+    with Client(api.url, timeout=CLIENT_TIMEOUT_S) as strict:
         env = strict.upload_environment(INSPECT)
-        page = open_page(browser, f"{bench.url}/?env={env['id']}")
+        page, session = open_environment(browser, bench, env["id"])
         try:
-            session = session_of(bench)
-            wait_until(lambda: session.draft is not None and session.draft.env_id == env["id"], OPEN_TIMEOUT_S,
-                       message="the environment to open")
             open_tab(page, "C-space")
-            for label, value in (("Resolution", "0.1"), ("θ steps", "72")):  # 72 x 600 x 1000 voxels
-                set_number(page, label, value)
-            wait_until(lambda: session.gui_resolution.value == 0.1 and session.gui_theta_steps.value == 72, 30,
-                       message="the fine grid")
+            _set_grid(page, session, 0.1, 72)  # 72 x 600 x 1000 voxels
             before = set(session.job_updates)
             page.get_by_role("button", name="Build C-space").click()
-            job_id = _last_job(session, before)
-            _ended(session, job_id, "failed")
+            job_id = new_job(session, before)
+            job_ended(session, job_id, "failed")
             job = strict.job(job_id)
             assert job["status"] == "failed" and job["error"]["code"] == "timeout"
             page.get_by_text("C-space build failed").first.wait_for()
@@ -143,7 +157,7 @@ def test_a_failed_cspace_build_shows_the_api_error(strict_api, browser, screensh
 
 def test_wavefront_colours_the_current_layer(tab, client, inspected, screenshots):
     page, session = tab
-    wait_for_layer(session)
+    _reset(page, session, inspected)
     before = canvas_png(page)
     page.get_by_label("Wavefront of the goal", exact=True).check()
     goal = tuple(INSPECT["goal"])
@@ -166,8 +180,6 @@ def test_wavefront_colours_the_current_layer(tab, client, inspected, screenshots
     canvas_png(page).save(screenshots / "22-wavefront-goal-layer.png")
     page.get_by_label("Wavefront of the goal", exact=True).uncheck()
     wait_until(lambda: not session.view.shown["wavefront"], 30, message="the wavefront hidden")
-    set_slider(page, "θ layer", 0)
-    wait_until(lambda: session.view.shown["layer"] == 0, 30, message="layer 0")
 
 
 def _wait_until_upright(page, session, wavefront: dict, under) -> None:
@@ -219,7 +231,7 @@ def _wait_until_upright(page, session, wavefront: dict, under) -> None:
 
 def test_voxel_stack_toggles_the_3d_view(tab, client, inspected, screenshots):
     page, session = tab
-    page.wait_for_timeout(500)
+    _reset(page, session, inspected)
     flat = canvas_png(page)
     page.get_by_label("3-D voxel stack", exact=True).check()
     wait_until(lambda: session.view.shown["stack_visible"], 30, message="the voxel stack")
@@ -236,26 +248,28 @@ def test_voxel_stack_toggles_the_3d_view(tab, client, inspected, screenshots):
     wait_for_camera(session, (50, 30, 0))
 
 
-@pytest.fixture(scope="module")
-def planned(tab, client):
-    """astar_c and astar_rr planned from the page, with their search recorded for the replay."""
+@pytest.fixture
+def planned(tab, inspected, client):
+    """astar_c and astar_rr planned from the page on the file's grid, with their search recorded for the replay."""
     page, session = tab
+    _reset(page, session, inspected)
     open_tab(page, "Compare")
     assert session.gui_record.value  # "Record search for replay" is on by default
-    check_only(page, session, ("astar_c", "astar_rr"))
-    before = set(session.job_updates)
-    page.get_by_role("button", name="Plan").click()
-    job_id = _last_job(session, before)
-    _ended(session, job_id, "succeeded", timeout=120)
-    wait_until(lambda: session.result is not None, 30, message="the plan result")
+    result = plan_in_tab(page, session, ("astar_c", "astar_rr"))
     page.locator("table").filter(has_text="verified").wait_for()
-    return {entry["planner"]: entry for entry in client.result(job_id)["results"]}
+    return {entry["planner"]: entry for entry in result["results"]}
 
 
 def test_animation_moves_the_box_along_the_path(tab, planned, screenshots):
     page, session = tab
     path = planned["astar_rr"]["path"]
-    page.get_by_text("Animate", exact=True).click()
+    open_folder(page, "Animate", page.get_by_label("Play path", exact=True))
+    if session.gui_anim_play.value:
+        page.get_by_label("Play path", exact=True).uncheck()
+        wait_until(lambda: not session._playing_path, 30, message="the animation to stop")
+    if session.gui_anim_t.value != 0:  # the time an earlier test left
+        set_slider(page, "Time", 0)
+        wait_until(lambda: session.gui_anim_t.value == 0, 30, message="the start of the path")
     choose(page, "Path", "astar_rr")
     wait_until(lambda: session.gui_anim_planner.value == "astar_rr", 30, message="the astar_rr path")
     wait_until(lambda: session.view.shown.get("anim_pose") is not None, 30, message="the box on the path")
@@ -287,14 +301,28 @@ def test_search_replay_draws_the_expansion_on_the_current_layer(tab, planned, sc
     assert expansion.shape[1] == 3 and len(expansion) == planned["astar_rr"]["metrics"]["expanded"]
     on_layer = int((expansion[:, 0] == 0).sum())  # the start is at θ = 0: layer 0 is searched
     assert on_layer > 0 and session.gui_layer.value == 0
-    page.get_by_text("Search replay", exact=True).click()
+    open_folder(page, "Search replay", page.get_by_role("button", name="Replay search"))
     choose(page, "Replay planner", "astar_rr")
     wait_until(lambda: session.gui_replay_planner.value == "astar_rr", 30, message="astar_rr to replay")
     page.wait_for_timeout(500)
     before = canvas_png(page)
-    page.get_by_role("button", name="Replay search").click()
-    wait_until(lambda: 0 < session.view.shown.get("replay_cells", 0) < on_layer, 30, message="the replay under way")
-    wait_until(lambda: session.view.shown["replay_cells"] == on_layer, 30, message="every expansion on layer 0")
+    # Every step the replay draws, recorded as it is drawn (a poll could miss the steps in between on a busy machine).
+    drawn: list[int] = []
+    draw_expansion = session.view.draw_expansion
+
+    def recorded(cells, *args, **kwargs):
+        drawn.append(len(cells))
+        return draw_expansion(cells, *args, **kwargs)
+
+    session.view.draw_expansion = recorded
+    try:
+        page.get_by_role("button", name="Replay search").click()
+        wait_until(lambda: session.view.shown["replay_cells"] == on_layer and drawn and drawn[-1] == on_layer, 30,
+                   message="every expansion on layer 0")
+    finally:
+        del session.view.draw_expansion  # the method again
+    assert any(0 < count < on_layer for count in drawn), drawn  # drawn step by step, growing
+    assert drawn == sorted(drawn), drawn
     page.get_by_text(f"astar_rr: {on_layer} of {on_layer} expansions on layer 0 ({len(expansion)} in all)").wait_for()
     page.wait_for_timeout(600)
     replayed = canvas_png(page)
@@ -304,13 +332,15 @@ def test_search_replay_draws_the_expansion_on_the_current_layer(tab, planned, sc
 
 def test_benchmark_panel_shows_tables_and_box_plots(tab, client, inspected, screenshots):
     page, session = tab
-    page.get_by_text("Benchmark", exact=True).click()
+    _reset(page, session, inspected)  # the benchmark runs on the tab's grid
+    open_tab(page, "Compare")
+    open_folder(page, "Benchmark", page.get_by_role("button", name="Run benchmark"))
     set_number(page, "Queries", "2")
     wait_until(lambda: session.gui_bench_queries.value == 2, 30, message="two queries")
     before = set(session.job_updates)
     page.get_by_role("button", name="Run benchmark").click()
-    job_id = _last_job(session, before)
-    _ended(session, job_id, "succeeded", timeout=180)
+    job_id = new_job(session, before)
+    job_ended(session, job_id, "succeeded", timeout=180)
     job = client.job(job_id)
     assert job["kind"] == "benchmark" and job["environment_id"] == inspected["id"]
     report = client.result(job_id)
