@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import re
+import signal
 import subprocess
 import tempfile
 from pathlib import Path
@@ -43,9 +44,8 @@ def served(chromium_path):
         wait_until(up, 90, 0.3, "planlab serve to answer with its preloaded environments")
         yield client, f"http://127.0.0.1:{workbench_port}"
     finally:
-        os.killpg(process.pid, 15)
-        process.wait(timeout=20)
         client.close()
+        _stop_group(process)
 
 
 def test_serve_preloads_environments_and_the_workbench_plans_one(served, browser, screenshots):
@@ -73,8 +73,26 @@ def test_serve_preloads_environments_and_the_workbench_plans_one(served, browser
         page.close()
 
 
+def _stop_group(process: subprocess.Popen) -> None:
+    """SIGTERM to `planlab serve` and its children (API, workers, workbench); SIGKILL if they are not gone in 20 s."""
+    for sig, wait_s in ((signal.SIGTERM, 20), (signal.SIGKILL, 5)):
+        try:
+            os.killpg(process.pid, sig)
+        except ProcessLookupError:  # all gone already
+            return
+        try:
+            process.wait(timeout=wait_s)
+            return
+        except subprocess.TimeoutExpired:
+            continue
+
+
 def _try_open(browser, url):
+    """The workbench page, or None (and no page left open) while the workbench process is still starting."""
+    pages = set(browser.pages)
     try:
         return open_page(browser, url)
-    except Exception:  # the workbench process may still be starting
+    except Exception:
+        for page in set(browser.pages) - pages:
+            page.close()
         return None
