@@ -32,19 +32,9 @@ PLANLAB = str(Path(sys.executable).with_name("planlab"))
 
 #: Every read of the API by a test (a plan with wait_ms is the longest) answers within this or fails.
 CLIENT_TIMEOUT_S = 60.0
-#: No e2e test (setup, call and teardown) may run longer than this: a backstop (pytest-timeout) for a wait
-#: that has no bound of its own, such as a stalled stream or a page that stops answering. The slowest test
-#: (planlab serve builds a 200 x 200 x 72 C-space in a fresh pool) takes under a minute on an idle machine.
-TEST_TIMEOUT_S = 900
+# (The time limit of each e2e test, setup and teardown included, is tests/conftest.py's FOLDER_TIMEOUTS_S.)
 
 pytestmark = pytest.mark.e2e
-
-
-def pytest_collection_modifyitems(items):
-    here = Path(__file__).resolve().parent
-    for item in items:
-        if here in Path(item.path).resolve().parents and item.get_closest_marker("timeout") is None:
-            item.add_marker(pytest.mark.timeout(TEST_TIMEOUT_S))
 
 
 def free_port() -> int:
