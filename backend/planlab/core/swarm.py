@@ -7,7 +7,7 @@ path-planning-static-dynamic-environments.txt``), section 12.7, eqs. (12.3)-(12.
 ``r1, r2`` uniform in [0, 1] per coordinate, ``c1 + c2 ≤ 4``, velocities clamped to
 ``±vel_max`` (``vel_max = k · pos_max``, ``0.1 ≤ k ≤ 1``).  Positions are also clipped
 to the search box (a reading: the chapter only says the clamp "decreases the chance" of
-leaving it).  :func:`~.pso_smooth.pso_smooth` moves via points with it and
+leaving it).  :func:`~planlab.planners.postprocess.pso_smooth.pso_smooth` moves via points with it and
 :func:`~planlab.planners.fields.apf_pso.apf_pso` tunes the field's factors.
 
 >>> result = particle_swarm(lambda p: ((p - 0.3) ** 2).sum(axis=1), np.random.default_rng(0).uniform(-1, 1, (8, 2)),

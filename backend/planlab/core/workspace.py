@@ -1,6 +1,6 @@
 """The workspace of the continuous planners: raw polygons, bounds and a disc robot.
 
-Every continuous planner (:mod:`planlab.planners.bug`, :mod:`planlab.planners.fields`)
+Every continuous planner (:mod:`planlab.planners.bug`, :mod:`planlab.planners.fields`, later the sampling ones)
 and every post-processing step (this package) takes the same inputs and checks its
 paths the same way, so they live in one place:
 
@@ -45,7 +45,7 @@ import shapely
 from numba import njit
 from shapely.geometry import Polygon
 
-from ...core.geometry import clean_ring, obstacle_geometry
+from .geometry import clean_ring, obstacle_geometry
 
 #: A clearance above ``-CLEARANCE_TOLERANCE`` counts as free (tangent contact is not a collision).
 CLEARANCE_TOLERANCE = 1e-9

@@ -11,7 +11,7 @@ from shapely.geometry import LineString, Point, box
 from planlab.planners.fields import FieldFactors, apf, apf_pso, potential_field
 from planlab.planners.fields.apf import DEFAULT_K_A, DEFAULT_K_REP, DEFAULT_STEP, _field, descend
 from planlab.planners.fields.apf_pso import FAIL_PENALTY
-from planlab.planners.postprocess import Workspace
+from planlab.core.workspace import Workspace
 
 
 def assert_reached(result, m, kit):

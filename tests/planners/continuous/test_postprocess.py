@@ -7,7 +7,8 @@ import pytest
 from shapely.geometry import LineString, Polygon, box
 
 from planlab.planners.bug import bug2
-from planlab.planners.postprocess import Workspace, path_length, pso_smooth, quintic, spline
+from planlab.core.workspace import Workspace, path_length
+from planlab.planners.postprocess import pso_smooth, quintic, spline
 
 SQUARE = (box(4, 4, 6, 6),)
 ROOM = (0, 0, 10, 10)

@@ -18,7 +18,7 @@ two classic answers (Lumelsky and Stepanov's) are the two functions here:
 Readings chosen where the survey is vague:
 
 * **Inputs**: raw obstacle polygons and the robot's ``radius`` (see
-  :class:`~planlab.planners.postprocess.workspace.Workspace`); the bounds are walls.
+  :class:`~planlab.core.workspace.Workspace`); the bounds are walls.
 * **Wall following** keeps the robot on the *offset curve*: the boundary of the union
   of the obstacles grown by ``radius + offset`` (and of the walls moved in by as much),
   so ``d_threshold = d_w = radius + offset``, with ``offset`` = the step ``Δs`` by
@@ -65,7 +65,7 @@ import shapely
 from shapely.geometry import LinearRing, LineString, Point, box
 from shapely.geometry.polygon import orient
 
-from ..postprocess.workspace import Workspace, path_length
+from ...core.workspace import Workspace, path_length
 
 #: Default step ``Δs`` (world units): also the default wall-following offset.
 DEFAULT_STEP = 0.05

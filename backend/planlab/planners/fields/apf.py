@@ -54,7 +54,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from ..postprocess.workspace import Workspace, nearest_on_polygon, path_length, segment_clearance
+from ...core.workspace import Workspace, nearest_on_polygon, path_length, segment_clearance
 
 #: Defaults of the field's factors: k_a, K_rep, influence distance d0, exponent n of (12.9).
 DEFAULT_K_A = 1.0

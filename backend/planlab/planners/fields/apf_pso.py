@@ -47,8 +47,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..postprocess.swarm import DEFAULT_C1, DEFAULT_C2, DEFAULT_INERTIA, particle_swarm
-from ..postprocess.workspace import Workspace
+from ...core.swarm import DEFAULT_C1, DEFAULT_C2, DEFAULT_INERTIA, particle_swarm
+from ...core.workspace import Workspace
 from .apf import (DEFAULT_D0, DEFAULT_K_A, DEFAULT_K_REP, DEFAULT_MAX_STEPS, DEFAULT_N, DEFAULT_STEP, ApfResult,
                   FieldFactors, descend)
 

@@ -12,14 +12,15 @@ From *Path Planning in Static and Dynamic Environments* (sections 12.7-12.10):
 Every function takes the path, the raw obstacle polygons, the bounds and the robot's
 ``radius``, refuses a colliding input, never returns a colliding path, and reports the
 length before and after and its own shapely verification (``collision_free``,
-``min_clearance``).  :mod:`.workspace` holds the geometry that the continuous planners
-share (:class:`~.workspace.Workspace`: exact clearances, compiled and shapely).
+``min_clearance``).  :mod:`planlab.core.workspace` holds the geometry that the
+continuous planners share (:class:`~planlab.core.workspace.Workspace`: exact
+clearances, compiled and shapely), :mod:`planlab.core.swarm` the particle swarm.
 """
 
 from .pso_smooth import SmoothResult, pso_smooth
 from .quintic import QuinticResult, quintic
 from .spline import SplineResult, spline
-from .workspace import PathCheck, Workspace, path_length
+from ...core.workspace import PathCheck, Workspace, path_length
 
 __all__ = ["PathCheck", "QuinticResult", "SmoothResult", "SplineResult", "Workspace", "path_length",
            "pso_smooth", "quintic", "spline"]

@@ -46,8 +46,8 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from .swarm import DEFAULT_C1, DEFAULT_C2, DEFAULT_INERTIA, particle_swarm
-from .workspace import CLEARANCE_TOLERANCE, Workspace, as_path, path_length, segment_clearance
+from ...core.swarm import DEFAULT_C1, DEFAULT_C2, DEFAULT_INERTIA, particle_swarm
+from ...core.workspace import CLEARANCE_TOLERANCE, Workspace, as_path, path_length, segment_clearance
 
 DEFAULT_PARTICLES = 30
 DEFAULT_ITERATIONS = 100

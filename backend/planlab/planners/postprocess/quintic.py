@@ -46,7 +46,7 @@ import numpy as np
 
 from .pso_smooth import check_input
 from .spline import _without_repeats
-from .workspace import Workspace, path_length
+from ...core.workspace import Workspace, path_length
 
 DEFAULT_MAX_SPEED = 1.0
 #: The chapter's sample time T_s (seconds).

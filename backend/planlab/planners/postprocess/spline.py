@@ -39,7 +39,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .pso_smooth import check_input
-from .workspace import CLEARANCE_TOLERANCE, Workspace, path_length
+from ...core.workspace import CLEARANCE_TOLERANCE, Workspace, path_length
 
 #: Rounds of added via points before falling back to the input.
 DEFAULT_MAX_REFINEMENTS = 12
