@@ -3,7 +3,8 @@
 * ``warehouse.pgm`` + ``warehouse.yaml``: a ROS ``map_server`` map, 200 x 150 cells at
   0.05 m, drawn procedurally as a laser-built map looks: unknown space around the
   building, walls 3 cells thick with a door, an office with a diagonal wall, rows of
-  shelves, pillars, pallets and sensor speckles, a few unseen patches behind shelves.
+  shelves, pillars, pallets, a thin diagonal handrail and sensor speckles, a few unseen
+  patches behind shelves.
 * ``floorplan.svg``: rooms with doors, drawn as an architect's plan: exterior walls as
   one path with a hole, interior walls as rectangles in a translated group, a curved
   wall (arc), a kitchen counter (polygon), a rounded table, pillars.
@@ -70,6 +71,9 @@ def warehouse(rng: np.random.Generator) -> np.ndarray:
     for row, col, radius in ((20, 90, 4.5), (30, 150, 6), (25, 175, 3.5), (132, 30, 5), (135, 175, 4)):
         _disc(image, row, col, radius, OCCUPIED)
         _disc(image, row + rng.uniform(-2, 2), col + rng.uniform(-2, 2), radius * 0.7, OCCUPIED)
+    # a handrail at 45°, one cell thick: its cells meet only at their corners, as a laser draws a thin rail
+    for k in range(18):
+        image[138 - k, 105 + k] = OCCUPIED
     # sensor speckles in free space
     free = np.argwhere(image == FREE)
     for row, col in free[rng.choice(len(free), 12, replace=False)]:

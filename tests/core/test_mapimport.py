@@ -205,12 +205,32 @@ def test_a_free_cell_between_two_diagonal_walls_is_not_covered_from_both_sides()
     assert_covers_exactly(env, occupied)
 
 
-def test_cells_meeting_at_a_corner_stay_separate_polygons():
+def test_a_line_of_cells_meeting_at_corners_becomes_one_band():
+    occupied = np.zeros((12, 12), bool)
+    for k in range(10):
+        occupied[1 + k, 1 + k] = True
+    polygons, stats = occupancy_polygons(occupied)
+    assert (stats.components, stats.merged, stats.polygons) == (10, 9, 1)
+    assert polygons[0].tolist() == [[1, 1], [2, 1], [11, 10], [11, 11], [10, 11], [1, 2]]
+    assert_covers_exactly(import_mask(occupied), occupied)
+    exact, exact_stats = occupancy_polygons(occupied, simplify=False)
+    assert exact_stats.polygons == 10 and exact[0].tolist() == [[1, 1], [2, 1], [2, 2], [1, 2]]
+
+
+def test_cells_meeting_at_a_corner_that_cannot_be_passed_by_stay_apart():
+    # a steep line (two cells per column): no segment within half a cell passes its corners
+    occupied = np.zeros((12, 8), bool)
+    for k in range(10):
+        occupied[1 + k, 1 + k // 2] = True
+    polygons, stats = occupancy_polygons(occupied)
+    assert (stats.components, stats.merged, stats.polygons) == (5, 0, 5)
+    assert_covers_exactly(import_mask(occupied), occupied)
+    # two cells touching at one corner are a short band, the free cells' centres on its edges
     occupied = np.zeros((4, 4), bool)
     occupied[1, 1] = occupied[2, 2] = True
-    env = import_mask(occupied)
-    assert [o["polygon"] for o in env["obstacles"]] == [[[1, 1], [2, 1], [2, 2], [1, 2]],
-                                                        [[2, 2], [3, 2], [3, 3], [2, 3]]]
+    assert [o["polygon"] for o in import_mask(occupied)["obstacles"]] == [[[1, 1], [2, 1], [3, 2], [3, 3], [2, 3], [1, 2]]]
+    assert [o["polygon"] for o in import_mask(occupied, simplify=False)["obstacles"]] == [
+        [[1, 1], [2, 1], [2, 2], [1, 2]], [[2, 2], [3, 2], [3, 3], [2, 3]]]
 
 
 def test_a_hole_that_touches_the_outline_at_a_corner_is_split_off():
@@ -658,8 +678,9 @@ def test_the_warehouse_sample_imports_and_covers_its_cells_exactly():
     assert ros.occupied.shape == (150, 200) and ros.resolution == 0.05 and env["bounds"] == [-1.0, -2.0, 9.0, 5.5]
     assert_covers_exactly(env, ros.occupied | ros.unknown, 0.05, (-1.0, -2.0))
     _, stats = occupancy_polygons(ros.occupied | ros.unknown)
-    assert (stats.components, stats.holes, stats.traced_vertices) == (30, 2, 314)
-    assert (stats.polygons, stats.vertices, stats.merged, stats.exact_rings) == (34, 237, 0, 0)
+    assert (stats.components, stats.holes, stats.traced_vertices) == (49, 2, 386)
+    # the handrail's 18 cells are one band; the building's wall, with two holes, is cut into pieces
+    assert (stats.polygons, stats.vertices, stats.merged, stats.exact_rings) == (36, 243, 17, 0)
     assert "start" in env and "goal" in env
 
 

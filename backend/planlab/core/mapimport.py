@@ -19,21 +19,26 @@ ROS maps (:func:`from_ros_map`)
     pixel's lower-left corner; a non-zero yaw is refused.  The bounds are the image's
     extent.  The occupied cells become polygons in four steps (:func:`occupancy_polygons`):
 
-    1. *trace*: the outline of every 4-connected component of occupied cells, along
-       cell edges (a compiled kernel).  Where two occupied cells meet only at a corner
-       the outline keeps them apart, so an outline touches itself only at such corners;
-       it is split there into a shell and holes.
+    1. *trace*: the outlines of the occupied cells along cell edges (a compiled kernel),
+       for the 4-connected components and for the 8-connected ones (cells that meet
+       at a corner).  A 4-connected outline touches itself only at such corners, where
+       it bounds a hole; it is split there into a shell and holes.
     2. *simplify*, conservatively: a run of outline corners is replaced by one segment
        only when the segment lies on the free side of all of them, every point the
-       component gains is within half a cell (in x and in y) of one of its occupied
-       cells, and no free cell's centre falls strictly inside: it may lie on one new
-       edge (a 45° staircase becomes its diagonal through the free cells' centres), but
-       not on two (from its two sides they would cover it).  So the simplified obstacle
-       contains every occupied cell entirely, and a grid at the map's cells sees every
-       free cell as free or, at worst, touched.  The tolerance is exactly what a 45°
+       component gains is within half a cell (in x and in y) of an occupied cell, and
+       no free cell's centre falls strictly inside: it may lie on one new edge (a 45°
+       staircase becomes its diagonal through the free cells' centres), but not on two
+       (from its two sides they would cover it).  So the simplified obstacle contains
+       every occupied cell entirely, and a grid at the map's cells sees every free cell
+       free or, at worst, touched on its centre.  The tolerance is exactly what a 45°
        staircase needs; steeper or shallower staircases keep their steps.  An outline
        whose simplification would touch itself is kept exact.
-    3. *merge*: simplified components that overlap or share an edge are united.
+    3. *join touching pieces*: the cells of an 8-connected component that meet at a
+       corner become one polygon when its simplified outline passes by every such
+       corner (a line of cells touching diagonally becomes a 45° band); otherwise its
+       4-connected components are simplified apart.  (Simplified components never
+       overlap or share an edge: each gains only parts of free cells beside its own
+       cells, and no two gains meet at a centre, so nothing else needs merging.)
     4. *split holes*: planlab's obstacles have no holes, so a polygon with holes is cut
        along a vertical line through a hole (the median one, so that cuts halve the
        work) until no piece has a hole; the pieces cover exactly the polygon.
@@ -82,8 +87,7 @@ from pathlib import PurePosixPath
 import numpy as np
 import shapely
 from numba import njit
-from PIL import Image, UnidentifiedImageError
-from PIL import ImageDraw
+from PIL import Image, ImageDraw, UnidentifiedImageError
 from shapely.geometry import Polygon as ShapelyPolygon
 from shapely.geometry.polygon import orient
 
@@ -357,10 +361,15 @@ _STEP_X = np.array([1, 0, -1, 0], dtype=np.int64)
 _STEP_Y = np.array([0, 1, 0, -1], dtype=np.int64)
 
 
+# Neighbour offsets (dj, di): the four sides, then the four corners.
+_NEIGHBOURS = np.array([(0, 1), (0, -1), (1, 0), (-1, 0), (1, 1), (1, -1), (-1, 1), (-1, -1)], dtype=np.int64)
+
+
 @njit(cache=True)
-def _label4(mask):
-    """4-connected components of ``mask``: labels (-1 outside the mask) and their number."""
+def _label(mask, corners):
+    """Connected components of ``mask`` (through corners too with ``corners``): labels (-1 outside) and count."""
     ny, nx = mask.shape
+    reach = 8 if corners else 4
     labels = np.full((ny, nx), -1, dtype=np.int32)
     stack = np.empty(ny * nx, dtype=np.int64)
     count = 0
@@ -374,8 +383,8 @@ def _label4(mask):
             while top > 0:
                 top -= 1
                 j, i = divmod(stack[top], nx)
-                for dj, di in ((0, 1), (0, -1), (1, 0), (-1, 0)):
-                    jj, ii = j + dj, i + di
+                for k in range(reach):
+                    jj, ii = j + _NEIGHBOURS[k, 0], i + _NEIGHBOURS[k, 1]
                     if 0 <= jj < ny and 0 <= ii < nx and mask[jj, ii] and labels[jj, ii] < 0:
                         labels[jj, ii] = count
                         stack[top] = jj * nx + ii
@@ -385,14 +394,16 @@ def _label4(mask):
 
 
 @njit(cache=True)
-def _trace(occ, labels):
+def _trace(occ, labels, corners):
     """The outlines of the occupied cells, occupied side on the left (shells counter-clockwise).
 
     Vertices are cell corners ``(x, y)``; only corners where the outline turns are kept.
-    At a corner where two occupied cells meet diagonally the outline turns left, hugging
-    the cell it follows, so 4-connected components keep separate outlines.  Returns the
-    corners of all rings (``xs``, ``ys``), where each ring starts (``starts``, one more
-    entry than rings), the component each ring bounds and whether it passed such a corner.
+    At a corner where two occupied cells meet diagonally the outline turns right onto the
+    other cell with ``corners`` (the outline of an 8-connected component, touching itself
+    there), else left, hugging the cell it follows (4-connected components keep separate
+    outlines).  Returns the corners of all rings (``xs``, ``ys``), where each ring starts
+    (``starts``, one more entry than rings), the component of ``labels`` each ring bounds
+    and whether it passed such a corner.
     """
     ny, nx = occ.shape
     out = np.zeros((ny + 1, nx + 1), dtype=np.uint8)  # bit d: an outline edge leaves corner (x, y) in direction d
@@ -441,13 +452,13 @@ def _trace(occ, labels):
                     here = out[y, x]
                     if here & (here - 1):
                         pinched[rings] = True
-                    left = (d + 1) & 3
-                    if (here >> left) & 1:
-                        nd = left
+                    first, last = ((d + 3) & 3, (d + 1) & 3) if corners else ((d + 1) & 3, (d + 3) & 3)
+                    if (here >> first) & 1:
+                        nd = first
                     elif (here >> d) & 1:
                         nd = d
                     else:
-                        nd = (d + 3) & 3
+                        nd = last
                     if nd != d:
                         xs[count] = x
                         ys[count] = y
@@ -467,8 +478,8 @@ def _segment_clear(px, py, qx, qy, allowed, occ, claimed, claim):
     It must run only through allowed quarters of free cells, leave no free cell's centre
     strictly on its left within a quarter cell, and pass through no free cell's centre
     that an accepted edge already passes through (two edges through one centre, from its
-    two sides, would cover it).  With ``claim``, mark the centres it passes through as
-    taken instead.  Works in doubled coordinates, where quarter cells are unit squares:
+    two sides, would cover it).  With ``claim`` (an owner, > 0), mark the centres it
+    passes through as taken by that owner instead.  Works in doubled coordinates, where quarter cells are unit squares:
     the segment is cut where it crosses a grid line and each piece tested at its midpoint.
     """
     nqy, nqx = allowed.shape
@@ -508,7 +519,7 @@ def _segment_clear(px, py, qx, qy, allowed, occ, claimed, claim):
                 cross = dx * (2 * cj + 1 - y0) - dy * (2 * ci + 1 - x0)
                 if cross == 0:  # through the cell's centre
                     if claim:
-                        claimed[cj, ci] = True
+                        claimed[cj, ci] = claim
                     elif claimed[cj, ci]:
                         return False
                 elif cross > 0 and 4 * cross * cross <= length2:
@@ -548,12 +559,14 @@ def _shortcut_ok(xs, ys, a, b, n, allowed, occ, claimed):
         if t < along or t > length2:
             return False
         along = t
-    return _segment_clear(px, py, qx, qy, allowed, occ, claimed, False)
+    return _segment_clear(px, py, qx, qy, allowed, occ, claimed, 0)
 
 
 @njit(cache=True)
-def _simplify_ring(xs, ys, allowed, occ, claimed, span, misses):
-    """Indices of the corners kept: from each kept corner, the farthest one a segment may reach."""
+def _simplify_ring(xs, ys, allowed, occ, claimed, owner, span, misses):
+    """Indices of the corners kept: from each kept corner, the farthest one a segment may reach.
+
+    The free cells' centres its new edges pass through are marked ``owner`` in ``claimed``."""
     n = xs.shape[0]
     keep = np.empty(n, dtype=np.int64)
     kept = 0
@@ -572,7 +585,7 @@ def _simplify_ring(xs, ys, allowed, occ, claimed, span, misses):
                 missed += 1
             b += 1
         if best > a + 1:
-            _segment_clear(xs[a], ys[a], xs[best % n], ys[best % n], allowed, occ, claimed, True)
+            _segment_clear(xs[a], ys[a], xs[best % n], ys[best % n], allowed, occ, claimed, owner)
         a = best
     return keep[:kept]
 
@@ -584,16 +597,16 @@ def _simplify_ring(xs, ys, allowed, occ, claimed, span, misses):
 class TraceStats:
     """What :func:`occupancy_polygons` did: polygons and vertices before and after simplification."""
 
-    #: 4-connected components of occupied cells: the polygons traced (each with its holes).
+    #: 4-connected components of occupied cells: the polygons traced (exact cell outlines, with their holes).
     components: int
-    #: Holes of those components (free regions they enclose).
+    #: Holes of those components (free regions they enclose, also through a corner).
     holes: int
-    #: Corners of the exact cell outlines (shells and holes).
+    #: Corners of those outlines (shells and holes).
     traced_vertices: int
+    #: Components united with one they touch at a corner: a simplified outline passes by the corner.
+    merged: int
     #: Outlines kept exact because their simplification would have touched itself.
     exact_rings: int
-    #: Components that, once simplified, overlapped or shared an edge with another and were united with it.
-    merged: int
     #: Hole-free obstacle polygons in the result, and their vertices.
     polygons: int
     vertices: int
@@ -601,7 +614,7 @@ class TraceStats:
     def summary(self) -> str:
         return (f"{self.components} traced polygons ({self.holes} holes, {self.traced_vertices} vertices) -> "
                 f"{self.polygons} obstacles ({self.vertices} vertices) after conservative simplification "
-                f"(within half a cell), merging {self.merged} touching and splitting holes")
+                f"(within half a cell), {self.merged} joined at corners and holes split")
 
 
 def _shoelace2(xs: np.ndarray, ys: np.ndarray) -> int:
@@ -649,44 +662,77 @@ def _drop_collinear(ring: np.ndarray) -> np.ndarray:
     return ring[cross != 0]
 
 
-def _simplified(xs, ys, allowed, occ, claimed) -> np.ndarray:
-    keep = _simplify_ring(xs, ys, allowed, occ, claimed, SIMPLIFY_SPAN, SIMPLIFY_MISSES)
-    return _drop_collinear(np.column_stack([xs[keep], ys[keep]]))
+def _simplified(xs, ys, allowed, occ, claimed, owner) -> np.ndarray | None:
+    """The ring simplified, or None when that would make it touch itself."""
+    keep = _simplify_ring(xs, ys, allowed, occ, claimed, owner, SIMPLIFY_SPAN, SIMPLIFY_MISSES)
+    ring = _drop_collinear(np.column_stack([xs[keep], ys[keep]]))
+    return ring if len(ring) >= 3 and shapely.LinearRing(ring).is_simple else None
 
 
-def _component_polygon(shells: list, holes: list) -> ShapelyPolygon:
+def _polygon(shells: list, holes: list) -> ShapelyPolygon:
     if len(shells) == 1:
         return ShapelyPolygon(shells[0], holes)
-    # Not expected from the tracer (one shell per 4-connected component); kept general.
+    # Not expected (a component has one outer outline); kept general.
     solid = shapely.union_all([ShapelyPolygon(s) for s in shells])
     return solid.difference(shapely.union_all([ShapelyPolygon(h) for h in holes])) if holes else solid
 
 
-def _merge_touching(polygons: list) -> tuple[list, int]:
-    """Unite the polygons that overlap or share an edge; the parts of the result and how many were absorbed."""
-    if len(polygons) < 2:
-        return list(polygons), 0
-    tree = shapely.STRtree(polygons)
-    first, second = tree.query(polygons, predicate="intersects")
-    parent = list(range(len(polygons)))
+@dataclass
+class _Simplifier:
+    """The state shared by the outlines of one map: its cells, the allowed quarters, the claimed centres."""
 
-    def root(k: int) -> int:
-        while parent[k] != k:
-            parent[k] = parent[parent[k]]
-            k = parent[k]
-        return k
+    occ: np.ndarray
+    allowed: np.ndarray
+    claimed: np.ndarray  # owner (> 0) of each free cell's centre a simplified edge passes through
+    exact_rings: int = 0
 
-    for a, b in zip(first.tolist(), second.tolist()):
-        ra, rb = root(a), root(b)
-        if ra != rb:
-            parent[max(ra, rb)] = min(ra, rb)
-    groups: dict[int, list] = {}
-    for k, polygon in enumerate(polygons):
-        groups.setdefault(root(k), []).append(polygon)
-    parts = []
-    for group in groups.values():
-        parts.extend(group if len(group) == 1 else _polygon_parts(shapely.union_all(group)))
-    return parts, len(polygons) - len(parts)
+    def component(self, shells: list, holes: list, owner: int) -> ShapelyPolygon:
+        """A 4-connected component simplified ring by ring (a ring that would touch itself stays exact)."""
+        simple_shells, simple_holes = [], []
+        for exact_rings, simple_rings in ((shells, simple_shells), (holes, simple_holes)):
+            for ring in exact_rings:
+                candidate = _simplified(ring[:, 0], ring[:, 1], self.allowed, self.occ, self.claimed, owner)
+                self.exact_rings += candidate is None
+                simple_rings.append(ring if candidate is None else candidate)
+        polygon = _polygon(simple_shells, simple_holes)
+        if polygon.is_valid:
+            return polygon
+        self.exact_rings += len(shells) + len(holes)
+        return _polygon(shells, holes)
+
+    def joined(self, rings: list[np.ndarray], owner: int) -> ShapelyPolygon | None:
+        """One simplified polygon for the outlines of an 8-connected component, or None when some
+        corner where its cells meet diagonally is not passed by (its claims are then withdrawn)."""
+        shells, holes = [], []
+        for ring in rings:
+            candidate = _simplified(ring[:, 0], ring[:, 1], self.allowed, self.occ, self.claimed, owner)
+            if candidate is None:
+                break
+            (shells if _shoelace2(ring[:, 0], ring[:, 1]) > 0 else holes).append(candidate)
+        else:
+            if len(shells) == 1:
+                polygon = ShapelyPolygon(shells[0], holes)
+                if polygon.is_valid:
+                    return polygon
+        corners = np.vstack(rings)
+        (x0, y0), (x1, y1) = corners.min(axis=0), corners.max(axis=0)
+        window = self.claimed[max(y0 - 1, 0):y1 + 1, max(x0 - 1, 0):x1 + 1]
+        window[window == owner] = 0
+        return None
+
+
+def _traced(occ: np.ndarray, corners: bool) -> tuple[np.ndarray, int, list[list[np.ndarray]], int]:
+    """Labels, count, the exact outlines of each component (``(n, 2)`` corner arrays) and their corners."""
+    labels, count = _label(occ, corners)
+    xs, ys, starts, ring_labels, pinched = _trace(occ, labels, corners)
+    rings: list[list[np.ndarray]] = [[] for _ in range(count)]
+    for ring in range(len(ring_labels)):
+        begin, end = starts[ring], starts[ring + 1]
+        cycles = [(xs[begin:end], ys[begin:end])]
+        if pinched[ring] and not corners:  # a 4-connected outline touches itself only where it bounds a hole
+            cycles = _split_pinches(*cycles[0])
+        rings[ring_labels[ring]].extend(np.column_stack(cycle) for cycle in cycles)
+    return labels, count, rings, len(xs)
 
 
 def _polygon_parts(geometry) -> list[ShapelyPolygon]:
@@ -730,52 +776,46 @@ def occupancy_polygons(occupied, *, simplify: bool = True) -> tuple[list[np.ndar
     ``occupied``: a boolean ``[y, x]`` array, row 0 at the bottom.  The polygons
     (counter-clockwise ``(n, 2)`` arrays) cover every occupied cell; with ``simplify``
     they may also cover up to half a cell beyond, never a free cell's centre (it may lie
-    on an edge); without it they are the exact cell outlines.  See the module for the
-    steps.  Returns the polygons, in the order of their lowest-leftmost corner, and a
-    :class:`TraceStats`.
+    on an edge), and components that meet at a corner become one polygon where the
+    simplified outline passes by the corner (a diagonal line of cells becomes a band);
+    without it they are the exact outlines of the 4-connected components.  See the
+    module for the steps.  Returns the polygons, in the order of their lowest-leftmost
+    corner, and a :class:`TraceStats`.
     """
     occ = np.ascontiguousarray(occupied, dtype=bool)
     if occ.ndim != 2:
         raise InvalidInput("occupied", f"expected a 2-D grid, got {occ.ndim} dimensions")
-    labels, count = _label4(occ)
-    xs, ys, starts, ring_labels, pinched = _trace(occ, labels)
-    allowed = _allowed_quarters(occ) if simplify else None
-    claimed = np.zeros(occ.shape, dtype=bool)  # free cells' centres that a simplified edge passes through
-    shells: list[list] = [[] for _ in range(count)]
-    holes: list[list] = [[] for _ in range(count)]
-    exact_shells: list[list] = [[] for _ in range(count)]
-    exact_holes: list[list] = [[] for _ in range(count)]
-    exact_rings = 0
-    for ring in range(len(ring_labels)):
-        begin, end = starts[ring], starts[ring + 1]
-        cycles = _split_pinches(xs[begin:end], ys[begin:end]) if pinched[ring] else [(xs[begin:end], ys[begin:end])]
-        label = ring_labels[ring]
-        for cx, cy in cycles:
-            exact = np.column_stack([cx, cy])
-            ring_coords = exact
-            if simplify:
-                candidate = _simplified(cx, cy, allowed, occ, claimed)
-                if len(candidate) >= 3 and shapely.LinearRing(candidate).is_simple:
-                    ring_coords = candidate
-                else:
-                    exact_rings += 1
-            is_shell = _shoelace2(cx, cy) > 0
-            (shells if is_shell else holes)[label].append(ring_coords)
-            (exact_shells if is_shell else exact_holes)[label].append(exact)
-    components = []
-    for label in range(count):
-        polygon = _component_polygon(shells[label], holes[label])
-        if not polygon.is_valid:
-            exact_rings += len(shells[label]) + len(holes[label])
-            polygon = _component_polygon(exact_shells[label], exact_holes[label])
-        components.append(polygon)
-    merged_parts, merged = _merge_touching(components) if simplify else (components, 0)
-    pieces = [piece for part in merged_parts for piece in hole_free_pieces(part)]
+    labels4, count4, rings4, traced_vertices = _traced(occ, corners=False)
+    shells4 = [[r for r in rings if _shoelace2(r[:, 0], r[:, 1]) > 0] for rings in rings4]
+    holes4 = [[r for r in rings if _shoelace2(r[:, 0], r[:, 1]) < 0] for rings in rings4]
+    merged = 0
+    simplifier = None
+    if not simplify:
+        components = [_polygon(shells4[k], holes4[k]) for k in range(count4)]
+    else:
+        simplifier = _Simplifier(occ, _allowed_quarters(occ), np.zeros(occ.shape, dtype=np.int32))
+        labels8, count8, rings8, _ = _traced(occ, corners=True)
+        # the 4-connected components of each 8-connected one, by a cell of each
+        values, first_cells = np.unique(labels4.ravel(), return_index=True)
+        first_cells = first_cells[values >= 0]  # -1: free cells
+        members: list[list[int]] = [[] for _ in range(count8)]
+        for k4, cell in enumerate(first_cells.tolist()):
+            members[labels8.ravel()[cell]].append(k4)
+        fallback = count8 + 1  # the owner of claims that are never withdrawn
+        components = []
+        for k in range(count8):
+            polygon = simplifier.joined(rings8[k], owner=k + 1) if len(members[k]) > 1 else None
+            if polygon is not None:
+                components.append(polygon)
+                merged += len(members[k]) - 1
+            else:
+                components.extend(simplifier.component(shells4[k4], holes4[k4], fallback) for k4 in members[k])
+    pieces = [piece for component in components for piece in hole_free_pieces(component)]
     rings = [_exterior(p) for p in pieces]
     rings.sort(key=lambda r: (r[:, 1].min(), r[:, 0].min()))
     rings = [r.astype(np.int64) if np.all(r == np.round(r)) else r for r in rings]
-    stats = TraceStats(components=count, holes=sum(len(h) for h in exact_holes), traced_vertices=len(xs),
-                       exact_rings=exact_rings, merged=merged, polygons=len(rings),
+    stats = TraceStats(components=count4, holes=sum(len(h) for h in holes4), traced_vertices=traced_vertices,
+                       merged=merged, exact_rings=simplifier.exact_rings if simplifier else 0, polygons=len(rings),
                        vertices=sum(len(r) for r in rings))
     return rings, stats
 
@@ -816,7 +856,7 @@ def _default_query(blocked: np.ndarray, cell: float, origin: tuple[float, float]
     needed = 1 + math.ceil(clearance / cell - 1e-9)
     free = ~_dilate(blocked, needed)
     roomy = ~_dilate(blocked, needed + round(QUERY_MARGIN_FRACTION * min(blocked.shape)))
-    labels, count = _label4(free)
+    labels, count = _label(free, False)
     if count == 0:
         return start, goal
     ny, nx = free.shape
@@ -895,6 +935,10 @@ def from_ros_map(yaml_text: str, image_bytes: bytes, *, robot: dict | None = Non
     simplification (default) or the exact cell outlines.  ``max_vertices``: the
     environment's vertex limit (a :class:`~planlab.core.errors.TooLarge` beyond it).
     The description says how many polygons were traced and kept (:class:`TraceStats`).
+
+    Raises :class:`~planlab.core.errors.InvalidInput` naming the YAML key and line
+    (``yaml: origin (line 3)``), ``image``, or the environment field (``robot.margin``,
+    ``start``) -- the API can answer it as it answers a bad environment.
 
     >>> yaml_text = "image: box.pgm\\nresolution: 0.5\\norigin: [1.0, 2.0, 0.0]\\n"
     >>> pgm = b"P2 4 3 255  255 255 255 255  255 0 0 255  255 255 255 255"
@@ -1430,6 +1474,11 @@ def from_svg(svg_text: str, *, flatten_tolerance: float | None = None, scale: fl
     ``name`` defaults to the SVG's ``<title>``.  ``ignore_elements``: tag names to skip
     (e.g. ``("text", "line")``) rather than refuse.  Obstacle ids are the elements' ids
     (``wall``, ``wall-1``, ``wall-2`` for pieces), else ``rect-3`` (the third shape).
+    ``svg_text`` may also be the file's bytes (its XML declaration gives the encoding).
+
+    Raises :class:`~planlab.core.errors.InvalidInput` naming the element and its line
+    (``svg: <path id="wall"> (line 7): unsupported command 'X'``), or the option or
+    environment field.  The size of an upload is the caller's to bound.
 
     >>> env = from_svg('<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 10 10">'
     ...                '<rect id="box" x="2" y="1" width="3" height="2"/></svg>')
