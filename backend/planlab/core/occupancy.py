@@ -100,6 +100,7 @@ class OccupancyGrid:
             raise InvalidInput("grid", f"free {self.free.shape} and moves {self.moves.shape} must both be {(self.ny, self.nx)}")
         if self.free.dtype != np.bool_ or self.moves.dtype != np.uint8:
             raise InvalidInput("grid", f"free must be bool and moves uint8, got {self.free.dtype} and {self.moves.dtype}")
+        _check_moves(self.free, self.moves, self.connectivity)
 
     @classmethod
     def from_array(cls, free, resolution: float = 1.0, connectivity: int = 8, *, bounds=None) -> "OccupancyGrid":
@@ -166,6 +167,27 @@ class OccupancyGrid:
         np.cumsum(bits.sum(axis=1), out=indptr[1:])
         indices = sources + self.flat_offsets()[directions]
         return indptr, indices.astype(np.int64), MOVE_COSTS[directions]
+
+
+def _check_moves(free: np.ndarray, moves: np.ndarray, connectivity: int) -> None:
+    """What the search kernels trust (they do not check bounds): no free move leaves the
+    grid or touches a blocked cell, each is free from both ends, and a 4-connected grid
+    has no diagonals."""
+    if connectivity == 4 and np.any(moves & DIAGONAL_MOVES):
+        raise InvalidInput("moves", "a 4-connected grid has no diagonal moves")
+    if np.any(moves[~free]):
+        raise InvalidInput("moves", "a blocked cell has a free move")
+    edges = {"first row": (moves[0], (3, 6, 7)), "last row": (moves[-1], (1, 4, 5)),
+             "first column": (moves[:, 0], (2, 5, 6)), "last column": (moves[:, -1], (0, 4, 7))}
+    for where, (line, outward) in edges.items():
+        if np.any(line & np.uint8(sum(1 << d for d in outward))):
+            raise InvalidInput("moves", f"a move of the {where} leaves the grid")
+    for move in (0, 1, 4, 5):  # and their opposites move ^ 2
+        here = (moves >> move & 1).astype(bool)
+        there = _shifted((moves >> (move ^ 2) & 1).astype(bool), move)
+        if np.any(here != there):
+            j, i = np.argwhere(here != there)[0]
+            raise InvalidInput("moves", f"move {MOVE_NAMES[move]} of cell {(int(j), int(i))} is free from one end only")
 
 
 def _axis_move(dj: int, di: int) -> int:

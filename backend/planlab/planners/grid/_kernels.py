@@ -384,9 +384,31 @@ def cycle_from(parent, vertex):
 # Unlike the lazy heap it supports Update and Remove, as D* Lite needs.
 
 
+#: Relative difference under which two first key components count as equal (see :func:`key_less`).
+KEY_TOLERANCE = 1e-10
+
+
+@njit(cache=True, inline="always")
+def key_less(a1, a2, b1, b2):
+    """``[a1; a2] < [b1; b2]``, with first components equal when they differ by rounding only.
+
+    A key's first component is a sum of move costs and heuristic values, 1 and √2 in
+    cells: values equal in exact arithmetic may differ in their last bits, and D* Lite
+    must then decide by the second component (a vertex behind the start, on a
+    straight octile line, has the start's first component and a smaller second).
+    Distinct exact values of ``p + q√2`` on a grid differ by far more than
+    ``KEY_TOLERANCE``, relative, and rounding by far less.
+    """
+    if a1 == np.inf or b1 == np.inf:
+        return a1 < b1 or (a1 == b1 and a2 < b2)
+    if abs(a1 - b1) > KEY_TOLERANCE * max(1.0, abs(a1), abs(b1)):
+        return a1 < b1
+    return a2 < b2
+
+
 @njit(cache=True, inline="always")
 def _before(a, b, k1, k2):
-    return k1[a] < k1[b] or (k1[a] == k1[b] and k2[a] < k2[b])
+    return key_less(k1[a], k2[a], k1[b], k2[b])
 
 
 @njit(cache=True)
@@ -434,7 +456,7 @@ def _queue_insert(heap, pos, k1, k2, size, v, a, b):
 
 @njit(cache=True)
 def _queue_update(heap, pos, k1, k2, size, v, a, b):
-    lower = a < k1[v] or (a == k1[v] and b < k2[v])
+    lower = key_less(a, b, k1[v], k2[v])
     k1[v] = a
     k2[v] = b
     if lower:
@@ -525,11 +547,11 @@ def dstar_compute(moves, offsets, costs, g, rhs, heap, pos, k1, k2, state, km, c
         u = heap[0]
         s1 = _key1(start, g, rhs, start, km, code, nx)
         s2 = min(g[start], rhs[start])
-        if not (k1[u] < s1 or (k1[u] == s1 and k2[u] < s2) or rhs[start] > g[start]):
+        if not (key_less(k1[u], k2[u], s1, s2) or rhs[start] > g[start]):
             break
         new1 = _key1(u, g, rhs, start, km, code, nx)
         new2 = min(g[u], rhs[u])
-        if k1[u] < new1 or (k1[u] == new1 and k2[u] < new2):
+        if key_less(k1[u], k2[u], new1, new2):
             _queue_update(heap, pos, k1, k2, size, u, new1, new2)
             rekeyed += 1
         elif g[u] > rhs[u]:

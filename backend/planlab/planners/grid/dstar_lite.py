@@ -125,7 +125,7 @@ class DStarLite:
         """The flat cells of the 3 x 3 blocks around ``cells_changed``, each once."""
         cells = np.asarray(cells_changed, dtype=np.int64).reshape(-1, 2)
         ny, nx = self.grid.shape
-        if cells.size and (cells.min(axis=0) < 0).any() or (cells[:, 0] >= ny).any() or (cells[:, 1] >= nx).any():
+        if (cells < 0).any() or (cells[:, 0] >= ny).any() or (cells[:, 1] >= nx).any():
             raise InvalidInput("cells_changed", f"every cell must be on the {ny} x {nx} grid")
         dj, di = np.meshgrid(np.arange(-1, 2), np.arange(-1, 2), indexing="ij")
         j = (cells[:, 0, None] + dj.reshape(1, -1)).reshape(-1)

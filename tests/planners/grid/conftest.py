@@ -1,0 +1,6 @@
+"""The grid family's tests: ``gridtools`` (their helpers) importable whatever the import mode."""
+
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).parent))
