@@ -1,0 +1,78 @@
+"""``benchmarks/grid_speed.py`` runs as its docstring (and ``--help``) shows, and reports every figure.
+
+Only the report's shape and its exactness flags are checked (every figure a finite
+number, D* Lite's replans equal to fresh searches); the figures are times and
+expansion counts, which tests never hold to a target.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import shlex
+import subprocess
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[3]
+PYTHON = ROOT / ".venv" / "bin" / "python"
+SCRIPT = ROOT / "benchmarks" / "grid_speed.py"
+#: A bound on a hung run, far above a quick run's few seconds on a loaded machine; not a timing check.
+RUN_TIMEOUT_S = 300
+
+
+def run(*flags: str) -> subprocess.CompletedProcess:
+    return subprocess.run([str(PYTHON), "benchmarks/grid_speed.py", *flags], cwd=ROOT, capture_output=True, text=True,
+                          timeout=RUN_TIMEOUT_S)
+
+
+def numbers(value, where=""):
+    if isinstance(value, bool):
+        return
+    if isinstance(value, (int, float)):
+        yield where, value
+    elif isinstance(value, dict):
+        for key, item in value.items():
+            yield from numbers(item, f"{where}.{key}")
+    elif isinstance(value, list):
+        for index, item in enumerate(value):
+            yield from numbers(item, f"{where}[{index}]")
+
+
+DOCUMENTED = [line.strip() for line in SCRIPT.read_text().split('"""')[1].splitlines() if line.strip().startswith(".venv/")]
+
+
+def test_the_documented_commands_are_these():
+    assert DOCUMENTED == [".venv/bin/python benchmarks/grid_speed.py", ".venv/bin/python benchmarks/grid_speed.py --quick --json"]
+
+
+@pytest.mark.slow
+def test_the_full_run_as_documented():
+    proc = subprocess.run(shlex.split(DOCUMENTED[0]), cwd=ROOT, capture_output=True, text=True, timeout=RUN_TIMEOUT_S)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert proc.stdout.startswith("1000 x 1000, 20% blocked") and proc.stdout.count("same cost: True") == 2
+
+
+def test_quick_json_reports_every_figure():
+    proc = subprocess.run(shlex.split(DOCUMENTED[1]), cwd=ROOT, capture_output=True, text=True, timeout=RUN_TIMEOUT_S)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    report = json.loads(proc.stdout)
+    assert report["map"]["size"] == 200 and report["map"]["repeats"] == 3
+    for search in ("dijkstra", "astar_octile"):
+        assert report[search]["found"] and report[search]["expanded"] > 0
+    assert math.isclose(report["dijkstra"]["cost"], report["astar_octile"]["cost"], rel_tol=1e-12)
+    assert set(report["dstar_lite"]) == {"obstacle_ahead", "scattered"}
+    for case in report["dstar_lite"].values():
+        assert case["same_cost"] is True and case["cells_changed"] > 0 and case["replan_expanded"] > 0
+    bad = [(where, value) for where, value in numbers(report) if not math.isfinite(value)]
+    assert not bad, bad
+
+
+def test_the_table_and_help():
+    proc = run("--quick", "--size", "60", "--repeats", "1")
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert proc.stdout.startswith("60 x 60, 20% blocked") and proc.stdout.count("D* Lite") == 2
+    helped = run("--help")
+    assert helped.returncode == 0 and "--quick" in helped.stdout and "--json" in helped.stdout
+    assert ".venv/bin/python benchmarks/grid_speed.py --quick --json" in helped.stdout
