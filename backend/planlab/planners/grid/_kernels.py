@@ -5,6 +5,12 @@ The grid is :class:`planlab.core.occupancy.OccupancyGrid`'s ``moves`` flattened 
 (:data:`~planlab.core.occupancy.MOVE_COSTS`).  A move whose bit is clear does not
 exist (its cost is ∞).  The kernels trust what ``OccupancyGrid`` checks when it is
 made: no move leaves the grid, and a move is free from both its ends.
+
+Four queues, each where it is the fastest that is exact: Dijkstra's is a bucket
+queue over ⌊g⌋ (moves cost at least 1); A*'s a radix heap over the bits of f when f
+never falls (a consistent h, weight 1), else the shared lazy binary heap
+(:mod:`planlab.core.search`); D* Lite's an indexed binary heap, which it needs for
+Update and Remove.
 """
 
 from __future__ import annotations
@@ -46,6 +52,12 @@ def estimate(code, dj, di):
 def heuristic(code, a, b, nx):
     """The distance estimate ``code`` between flat cells ``a`` and ``b``."""
     return estimate(code, abs(a // nx - b // nx), abs(a % nx - b % nx))
+
+
+@njit(cache=True, inline="always")
+def _estimate_after(code, uj, ui, d, steps, gj, gi):
+    """The estimate from the cell one move ``d`` from ``(uj, ui)`` to ``(gj, gi)``."""
+    return estimate(code, abs(uj + steps[d, 0] - gj), abs(ui + steps[d, 1] - gi))
 
 
 @njit(cache=True, inline="always")
@@ -202,8 +214,7 @@ def astar_radix(moves, offsets, steps, costs, nx, start, goal, code, g, parent):
         ui = u - uj * nx
         for q in range(_relax(u, moves, offsets, costs, g, parent, closed, cells, directions)):
             v = cells[q]
-            d = directions[q]
-            as_float[0] = g[v] + estimate(code, abs(uj + steps[d, 0] - gj), abs(ui + steps[d, 1] - gi))
+            as_float[0] = g[v] + _estimate_after(code, uj, ui, directions[q], steps, gj, gi)
             key = max(as_bits[0], last)
             b = _radix_bucket(key, last)
             if counts[b] == capacity:
@@ -265,8 +276,7 @@ def astar_heap(moves, offsets, steps, costs, nx, start, goal, code, weight, g, p
         ui = u - uj * nx
         for q in range(_relax(u, moves, offsets, costs, g, parent, closed, cells, directions)):
             v = cells[q]
-            d = directions[q]
-            f = g[v] + weight * estimate(code, abs(uj + steps[d, 0] - gj), abs(ui + steps[d, 1] - gi))
+            f = g[v] + weight * _estimate_after(code, uj, ui, directions[q], steps, gj, gi)
             keys, ties, vals, size = heap_push(keys, ties, vals, size, f, -g[v], v)
     return expanded, False
 

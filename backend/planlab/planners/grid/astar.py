@@ -22,8 +22,7 @@ Readings:
   :func:`suboptimality_bound`, returned as the path's ``bound``.
 * The queue: with ε = 1 and a consistent h (every admissible heuristic here is
   consistent), f never falls along the search, so a monotone queue serves — a radix
-  heap over the bits of f, ties (equal f) to the cell queued last, which is the
-  deepest.  Otherwise (ε > 1, or Manhattan on 8 neighbours) f may fall, and the
+  heap over the bits of f, ties (equal f) to the cell queued last.  Otherwise (ε > 1, or Manhattan on 8 neighbours) f may fall, and the
   queue is a lazy binary heap, ties in f to the larger g.  Neighbours are relaxed in
   move order (E, N, W, S, NE, NW, SW, SE).
 

@@ -20,9 +20,16 @@ Readings:
   rebuilt from polygons a change can block a move far from any cell that changed:
   pass ``cells_changed=None`` to compare every move.  Each directed move that changed
   is then handled as in the paper's main loop, one at a time.
-* Ties in the key go to the heap's order.  The path is read from g as in the paper:
-  from the start, the successor minimising ``c + g`` (ties: move order E, N, W, S,
-  NE, NW, SW, SE) until the goal.
+* Keys are compared as the paper says, lexicographically, except that first
+  components within a relative 1e-10 count as equal (:func:`_kernels.key_less`): they
+  are sums of 1s and √2s, and values equal in exact arithmetic may differ in their
+  last bits — which, compared exactly, stopped the search early when the start and a
+  cell behind it on a straight octile line tied.  Ties in the whole key go to the
+  heap's order.
+* The search may stop with the start overconsistent (the optimised version's test is
+  ``rhs(start) > g(start)``), so the cost is ``rhs(start)``, and the path is read as
+  in the paper: from the start, the successor minimising ``c + g`` (ties: move order
+  E, N, W, S, NE, NW, SW, SE) until the goal.
 * ``expanded`` counts the cells whose g was set (made consistent, or raised to ∞ to
   be repaired), one entry per :meth:`plan` / :meth:`replan`; refreshing a stale key
   is not an expansion (``rekeyed`` counts those).
