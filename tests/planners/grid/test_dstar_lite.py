@@ -121,7 +121,8 @@ def test_every_move_is_compared_when_no_cells_are_named():
 
 def test_the_robot_meets_obstacles_ahead_and_replans_with_fewer_expansions_than_fresh_searches():
     """200 x 200, 20 % random obstacles; the robot walks its path and 1 % of the map (a 20 x 20 block)
-    appears across it ahead, four times.  D* Lite's repairs expand fewer cells in total than fresh A*."""
+    appears across it ahead, four times.  D* Lite's repairs expand fewer cells in total than fresh A*
+    (511, 822, 677, 575 against 11569, 8842, 6278, 6042 when written)."""
     rng = np.random.default_rng(42)
     free = rng.random((200, 200)) >= 0.2
     goal = (199, 199)
@@ -146,6 +147,8 @@ def test_the_robot_meets_obstacles_ahead_and_replans_with_fewer_expansions_than_
         replans.append(planner.expanded[-1])
         fresh_searches.append(fresh.expanded)
     assert sum(replans) < sum(fresh_searches), (replans, fresh_searches)
+    # counts, not times, and the map is seeded: the issue's target (<= 20 %) holds here (about 8 %)
+    assert sum(replans) <= 0.2 * sum(fresh_searches), (replans, fresh_searches)
 
 
 def test_refusals():
