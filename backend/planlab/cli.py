@@ -97,16 +97,17 @@ def _print_results(document: dict) -> None:
     grid = document["grid"]
     print(f"{document['environment']}: grid {grid['shape'][2]}x{grid['shape'][1]}x{grid['shape'][0]} "
           f"(resolution {grid['resolution']:g}), C-space {document['timings_ms']['cspace']:.1f} ms, "
-          f"goal fields {document['timings_ms']['prepare']:.1f} ms, search {document['timings_ms']['plan']:.1f} ms, "
+          f"prepare {document['timings_ms']['prepare']:.1f} ms, search {document['timings_ms']['plan']:.1f} ms, "
           f"verification {document['timings_ms']['verify']:.1f} ms")
-    print(f"{'planner':<10}{'found':>7}{'reconf.':>9}{'length':>10}{'rot. deg':>10}{'moves':>8}{'ms':>10}{'verified':>10}")
+    width = max([10] + [len(r["planner"]) + 1 for r in document["results"]])
+    print(f"{'planner':<{width}}{'found':>7}{'reconf.':>9}{'length':>10}{'rot. deg':>10}{'moves':>8}{'ms':>10}{'verified':>10}")
     for r in document["results"]:
         m = r["metrics"]
         if r["found"]:
-            print(f"{r['planner']:<10}{'yes':>7}{m['reconfigurations']:>9}{m['length']:>10.2f}{m['rotation_deg']:>10.1f}"
+            print(f"{r['planner']:<{width}}{'yes':>7}{m['reconfigurations']:>9}{m['length']:>10.2f}{m['rotation_deg']:>10.1f}"
                   f"{m['moves']:>8}{m['time_ms']:>10.2f}{str(r['verified']).lower():>10}")
         else:
-            print(f"{r['planner']:<10}{'no':>7}  {r.get('reason') or ''}")
+            print(f"{r['planner']:<{width}}{'no':>7}  {r.get('reason') or ''}")
 
 
 def cmd_cspace(args) -> int:
@@ -217,7 +218,7 @@ def cmd_figures(args) -> int:
     status = EXIT_OK
     for path in _environment_files(args.environments):
         env = load_environment(path)
-        document = run_plan(env, ["all"], resolution=args.resolution, theta_steps=args.theta_steps)
+        document = run_plan(env, ["all"], resolution=args.resolution, theta_steps=args.theta_steps, family="box_pushing")
         stem = path.stem
         (out / f"{stem}.json").write_text(json.dumps(document))
         plot_paths(env, document, out / f"{stem}-paths.png")

@@ -37,7 +37,7 @@ from .core.problem import Problem, make_problem
 from .core.result import PlanResult, not_found
 from .core.verify import PathVerifier
 from .planners import PLANNERS, get_planner
-from .planners.registry import PlannerSpec, family_of
+from .planners.registry import SPACES, PlannerSpec, family_of
 
 Progress = Callable[[float, str], None]
 CSpaceProvider = Callable[[Environment, Grid, CSpaceMode], tuple[CSpace, str]]
@@ -103,7 +103,7 @@ GOAL_FIELDS = GoalFieldCache()
 
 
 def build_cspace(env: Environment, grid: Grid, mode: CSpaceMode = "exact") -> tuple[CSpace, str]:
-    """The default provider: always builds (``cache: "none"``)."""
+    """The default provider of the box's C-space: always builds (``cache: "none"``)."""
     return cspace_module.build(env, grid, mode), "none"
 
 
@@ -181,10 +181,11 @@ def validate_plan(
 
 
 def prepare_all(problem: Problem, planner_ids: Iterable[str], verifier: PathVerifier,
-                goal_fields: GoalFieldCache | None = None) -> dict[Callable, Any]:
+                goal_fields: GoalFieldCache | None = None, spaces: dict | None = None) -> dict[Callable, Any]:
     """Each family's ``prepare`` once for ``problem``: ``{prepare function: what it returned}``.
 
     The planners of one family share its result; each gets the fields its spec ``needs``.
+    ``spaces`` maps a space kind to the space its planners plan in (default: ``problem.space``).
     """
     groups: dict[Callable, list[PlannerSpec]] = {}
     for planner_id in planner_ids:
@@ -192,9 +193,30 @@ def prepare_all(problem: Problem, planner_ids: Iterable[str], verifier: PathVeri
         if spec.prepare is not None:
             groups.setdefault(spec.prepare, []).append(spec)
     cache = goal_fields or GOAL_FIELDS
-    return {function: function(problem, problem.space, [n for spec in specs for n in spec.needs],
-                                verifier=verifier, cache=cache)
-            for function, specs in groups.items()}
+    out = {}
+    for function, specs in groups.items():
+        space = spaces[specs[0].space] if spaces else problem.space
+        out[function] = function(dataclasses.replace(problem, space=space), space,
+                                 [n for spec in specs for n in spec.needs], verifier=verifier, cache=cache)
+    return out
+
+
+def build_spaces(env: Environment, grid: Grid, mode: CSpaceMode, kinds: Iterable[str],
+                 provider: CSpaceProvider = None) -> tuple[dict, str, float]:
+    """The space of each kind the run's planners plan in: ``(spaces, cache status, C-space build ms)``.
+
+    The box's C-space (``se2_lattice``) comes from ``provider`` (a cache) when given; every
+    other kind from its family's builder (:data:`planlab.planners.registry.SPACES`).
+    """
+    spaces, cache, build_ms = {}, "none", 0.0
+    for kind in dict.fromkeys(kinds):
+        if kind == "se2_lattice" and provider is not None:
+            spaces[kind], cache = provider(env, grid, mode)
+            build_ms = spaces[kind].build_ms
+        else:
+            spaces[kind] = SPACES[kind](env, grid, mode)
+            build_ms += getattr(spaces[kind], "build_ms", 0.0)
+    return spaces, cache, build_ms
 
 
 def plan_and_verify(planner_id: str, problem: Problem, space, params, verifier: PathVerifier, prepared=None, *,
@@ -225,9 +247,11 @@ def plan_and_verify(planner_id: str, problem: Problem, space, params, verifier: 
 
 def plan_one(env: Environment, planner: str, *, space: CSpace, start=None, goal=None, params: dict | None = None,
              verifier: PathVerifier | None = None) -> PlanResult:
-    """One query with one planner on ``space``, prepared (from the cache) and verified."""
+    """One query with one planner on ``space`` (None: built for it), prepared (from the cache) and verified."""
     spec = get_planner(planner)
     parsed = spec.parse_params(params)
+    if space is None:
+        space = SPACES[spec.space](env, make_grid(env), "exact")
     problem = make_problem(env, space, start, goal)
     verifier = verifier or PathVerifier(env)
     prepared = prepare_all(problem, [planner], verifier).get(spec.prepare)
@@ -258,9 +282,11 @@ def run_plan(
     grid, ids, parsed, problems, mode = request.grid, request.planners, request.params, request.problems, request.mode
     goal_fields = goal_fields or GOAL_FIELDS
 
-    report(0.0, f"building C-space {grid.shape[0]}x{grid.shape[1]}x{grid.shape[2]}")
+    kinds = [get_planner(planner_id).space for planner_id in ids]
+    report(0.0, f"building C-space {grid.shape[0]}x{grid.shape[1]}x{grid.shape[2]}" if "se2_lattice" in kinds
+           else f"building the {', '.join(dict.fromkeys(kinds))} space")
     started = time.perf_counter()
-    space, cache = provider(env, grid, mode)
+    spaces, cache, build_ms = build_spaces(env, grid, mode, kinds, provider)
     cspace_ms = (time.perf_counter() - started) * 1000.0
     verifier = PathVerifier(env)
     results: list[dict] = []
@@ -268,15 +294,16 @@ def run_plan(
     total = len(problems) * len(ids)
     done = 0
     for query_index, problem in enumerate(problems):
-        problem = dataclasses.replace(problem, space=space)
         started = time.perf_counter()
-        prepared = prepare_all(problem, ids, verifier, goal_fields)
+        prepared = prepare_all(problem, ids, verifier, goal_fields, spaces)
         prepare_ms += (time.perf_counter() - started) * 1000.0
         checked: dict = {}
         for planner_id in ids:
+            spec = get_planner(planner_id)
             report(0.1 + 0.9 * done / total, f"query {query_index + 1}/{len(problems)}: {planner_id}")
-            result = plan_and_verify(planner_id, problem, space, parsed[planner_id], verifier,
-                                     prepared.get(get_planner(planner_id).prepare), checked=checked)
+            space = spaces[spec.space]
+            result = plan_and_verify(planner_id, dataclasses.replace(problem, space=space), space, parsed[planner_id],
+                                     verifier, prepared.get(spec.prepare), checked=checked)
             plan_ms += result.metrics.time_ms
             verify_ms += result.verify_ms
             entry = result.to_json(with_expansion=with_expansion)
@@ -291,7 +318,7 @@ def run_plan(
         "grid": grid.to_json(),
         "cspace_mode": mode,
         "cache": cache,
-        "timings_ms": {"cspace": round(cspace_ms, 3), "cspace_build": round(space.build_ms, 3),
+        "timings_ms": {"cspace": round(cspace_ms, 3), "cspace_build": round(build_ms, 3),
                        "prepare": round(prepare_ms, 3), "plan": round(plan_ms, 3), "verify": round(verify_ms, 3)},
         "results": results,
     }

@@ -14,7 +14,7 @@ import uvicorn
 from planlab.api import create_app
 from planlab.client import ApiError, Client
 from planlab.core.environment import parse_environment
-from planlab.planners import PLANNERS
+from planlab.planners import BOX_PUSHING, PLANNERS
 from planlab.service import Service, Settings
 from planlab.service import tasks as task_functions
 from planlab.service.executors.local import WORKER_NICENESS
@@ -145,7 +145,7 @@ def test_pagination_walks_every_environment_once(client):
     assert ids <= set(seen)
 
 
-@pytest.mark.parametrize("planner", sorted(PLANNERS))
+@pytest.mark.parametrize("planner", BOX_PUSHING)
 def test_upload_job_result_for_every_planner(client, stored_env, planner):
     job = client.submit(planners=[planner], environment_id=stored_env["id"], grid=SMALL_GRID)
     assert job["status"] in ("queued", "running") and job["kind"] == "plan"
@@ -160,6 +160,20 @@ def test_upload_job_result_for_every_planner(client, stored_env, planner):
     # from the asked start (2, 2) to the centre of the cell that holds it, then on the grid
     assert entry["path"][0][:2] == pytest.approx([2.0, 2.0]) and entry["path"][1][:2] == pytest.approx([2.25, 2.25])
     assert entry["metrics"]["moves"] > 0
+
+
+@pytest.mark.parametrize("planner", [p for p, spec in PLANNERS.items() if spec.space == "continuous"])
+def test_a_continuous_planner_runs_as_a_job_on_a_disc_robot(client, planner):
+    env = client.upload_environment(small_env(name=f"disc-{planner}", robot={"kind": "point", "margin": 0.3},
+                                              start=[2, 9], goal=[18, 12]))  # around the pillar, off its axis
+    job = client.submit(planners=[planner], environment_id=env["id"])
+    final = client.wait(job["id"], timeout=120)
+    assert final["status"] == "succeeded", final["error"]
+    (entry,) = client.result(job["id"])["results"]
+    assert entry["planner"] == planner and entry["found"] and entry["verified"] is True, entry.get("reason")
+    assert entry["path"][0] == [2.0, 9.0, 0.0] and entry["path"][-1] == [18.0, 12.0, 0.0]  # exactly as asked
+    assert entry["metrics"]["length"] > (16**2 + 3**2) ** 0.5 and entry["metrics"]["min_clearance"] >= -1e-9
+    assert set(PLANNERS[planner].metrics) <= set(entry["metrics"])
 
 
 def test_record_expansion_puts_the_settle_order_in_the_result(client, stored_env):
@@ -432,7 +446,7 @@ def test_a_map_uploaded_twice_is_benchmarked_as_two_environments(client):
                                   resolutions=[1.0], theta_steps=8)
     assert client.wait(job["id"], timeout=180)["status"] == "succeeded"
     result = client.result(job["id"])
-    assert result["checks"]["queries"] == 4 and result["checks"]["paths"] == 4 * len(PLANNERS)
+    assert result["checks"]["queries"] == 4 and result["checks"]["paths"] == 4 * len(BOX_PUSHING)  # the paper's seven
     assert {row["environment_id"] for row in result["rows"]} == {first["id"], second["id"]}
     assert [(g["environment_id"], g["environment"]) for g in result["cspace"]] == [(first["id"], "twice"), (second["id"], "twice")]
 
@@ -446,6 +460,6 @@ def test_benchmark_fans_out_and_summarises(client):
     final = client.wait(job["id"], timeout=180)
     assert final["status"] == "succeeded", final["error"]
     result = client.result(job["id"])
-    assert set(result["tables"]["reconfigurations"]) == set(PLANNERS)
+    assert set(result["tables"]["reconfigurations"]) == set(BOX_PUSHING)
     assert {(row["environment"], row["resolution"]) for row in result["rows"]} == {
         ("bench-a", 1.0), ("bench-a", 0.5), ("bench-b", 1.0), ("bench-b", 0.5)}

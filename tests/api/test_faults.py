@@ -14,7 +14,7 @@ from datetime import datetime, timezone
 import httpx
 import pytest
 
-from planlab.planners import PLANNERS
+from planlab.planners import BOX_PUSHING
 
 from apitools import SMALL_GRID, slow_job, small_env
 
@@ -77,7 +77,7 @@ def test_graceful_stop_and_restart_keeps_stored_data(make_server, signal_name):
         stored = client.upload_environment(small_env(name="kept"))
         job = client.wait(client.submit(planners=["rg"], environment_id=stored["id"], grid=SMALL_GRID)["id"])
         assert job["status"] == "succeeded"
-        unfinished = client.submit(**slow_job(queries=3))  # runs for seconds: the signal comes in the middle
+        unfinished = client.submit(**slow_job(queries=8))  # runs for seconds (even on a warm cache): the signal comes in the middle
         _wait_running(client, unfinished["id"])
         workers = server.worker_pids()
         assert workers
@@ -102,4 +102,4 @@ def test_graceful_stop_and_restart_keeps_stored_data(make_server, signal_name):
         final = client.wait(unfinished["id"], timeout=120)
         assert final["status"] == "succeeded", final["error"]
         assert datetime.fromisoformat(final["started_at"]) >= restarted
-        assert len(client.result(unfinished["id"])["results"]) == 3 * len(PLANNERS)
+        assert len(client.result(unfinished["id"])["results"]) == 8 * len(BOX_PUSHING)  # "all" on the box: the paper's seven

@@ -23,7 +23,7 @@ def planlab(*args, check=None):
 
 
 def test_plan_json_document_shape():
-    proc = planlab("plan", ENV / "survey-square.json", "--planner", "all", "--json", check=0)
+    proc = planlab("plan", ENV / "survey-square.json", "--planner", "all", "--family", "box_pushing", "--json", check=0)
     doc = json.loads(proc.stdout)
     assert doc["environment"] == "survey-square"
     assert set(doc["grid"]) >= {"resolution", "theta_steps", "shape"} and doc["grid"]["shape"] == [1, 21, 21]

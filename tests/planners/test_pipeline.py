@@ -36,11 +36,16 @@ def test_survey_square_at_resolution_one_ends_at_the_asked_goal_not_a_voxel_cent
     # Regression: the goal (10, 10) was snapped to (9.25, 9.25), 1.06 m away, silently.
     env = load_environment(ENVIRONMENTS / "survey-square.json")
     document = pipeline.run_plan(env, ["all"], resolution=1.0)
+    box = [entry for entry in document["results"] if entry["planner"] in BOX_PUSHING]
+    assert len(box) == 7
     for entry in document["results"]:
-        assert entry["found"] and entry["verified"] is True, entry["planner"]
-        assert entry["path"][0] == [0.0, 0.0, 0.0] and entry["path"][-1] == [10.0, 10.0, 0.0], entry["planner"]
-        assert entry["segments"][0]["direction"] == "connect" and entry["segments"][-1]["direction"] == "connect"
-        assert entry["segments"][-1]["end"] == [10.0, 10.0, 0.0]
+        if entry["planner"] in BOX_PUSHING:
+            assert entry["found"], entry["planner"]
+            assert entry["segments"][0]["direction"] == "connect" and entry["segments"][-1]["direction"] == "connect"
+            assert entry["segments"][-1]["end"] == [10.0, 10.0, 0.0]
+        if entry["found"]:  # the continuous planners start and end where asked too (APF may stop in a minimum)
+            assert entry["verified"] is True, entry["planner"]
+            assert entry["path"][0] == [0.0, 0.0, 0.0] and entry["path"][-1] == [10.0, 10.0, 0.0], entry["planner"]
 
 
 def _free_configurations(env, rng, count):
@@ -237,7 +242,9 @@ def test_all_means_every_planner_of_the_robot_kind_and_a_family_narrows_it(monke
                         params_model=PLANNERS["rg"].params_model, plan=lambda *a: None, family="zz_family")
     monkeypatch.setitem(PLANNERS, "zz_point", other)
     point = parse_environment({**SMALL_ENVIRONMENT, "robot": {"kind": "point"}})
-    assert pipeline.resolve_planners(point, ["all"]) == [*BOX_PUSHING, "zz_point"]
+    for_points = [pid for pid, spec in PLANNERS.items() if "point" in spec.robot_kinds]
+    assert for_points[:7] == list(BOX_PUSHING) and for_points[-1] == "zz_point" and "bug2" in for_points
+    assert pipeline.resolve_planners(point, ["all"]) == for_points
     assert pipeline.resolve_planners(point, ["all"], "zz_family") == ["zz_point"]
     assert pipeline.resolve_planners(env, ["all"]) == list(BOX_PUSHING)  # the polygon robot: not zz_point
     with pytest.raises(InvalidInput) as error:

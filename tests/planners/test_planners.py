@@ -76,12 +76,22 @@ def coarse_spaces(environment_files):
     return out
 
 
+#: Shipped maps whose goal no path reaches, by design (the planners must say so).
+NO_PATH = {"enclosed-goal"}
+
+
 def test_every_environment_has_a_path_for_every_planner_at_its_own_grid(environment_files):
+    assert NO_PATH <= {path.stem for path in environment_files}
     for path in environment_files:
         env = load_environment(path)
         space = build(env, make_grid(env))
         problem = make_problem(env, space)
-        check_promises(problem, space, run_all(problem, space, PathVerifier(env)))
+        query, results = run_all(problem, space, PathVerifier(env))
+        if path.stem in NO_PATH:
+            for pid, result in results.items():
+                assert not result.found and result.reason == "start and goal lie in different free components of the C-space", pid
+            continue
+        check_promises(problem, space, (query, results))
 
 
 def test_random_queries_on_every_environment(coarse_spaces):

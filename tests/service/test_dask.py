@@ -6,7 +6,7 @@ import distributed  # a hard dependency of planlab (pyproject)
 import pytest
 
 from planlab.bench import SMALL_ENVIRONMENT
-from planlab.planners import PLANNERS
+from planlab.planners import BOX_PUSHING
 from planlab.service import Service, Settings
 from planlab.service.executors.dask_executor import DaskExecutor
 
@@ -46,7 +46,7 @@ def test_dask_fans_out_a_benchmark(service):
     final = service.wait(job["id"], timeout=180)
     assert final["status"] == "succeeded", final["error"]
     result = service.result(job["id"])
-    assert set(result["tables"]["reconfigurations"]) == set(PLANNERS)
+    assert set(result["tables"]["reconfigurations"]) == set(BOX_PUSHING)
     assert len({(r["environment"], r["resolution"]) for r in result["rows"]}) == 4
 
 

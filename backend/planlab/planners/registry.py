@@ -89,6 +89,16 @@ class PlannerSpec:
 
 PLANNERS: dict[str, PlannerSpec] = {}
 
+#: ``SPACES[kind](env, grid, mode) -> space``: how the pipeline builds a space kind for a run
+#: (the box's C-space comes from the pipeline's provider, the service's cache, instead).
+SPACES: dict[str, Callable] = {}
+
+
+def register_space(kind: str, build: Callable) -> Callable:
+    """Say how a space kind is built; a family whose planners plan in a new kind registers it."""
+    SPACES.setdefault(kind, build)
+    return build
+
 
 def register(spec: PlannerSpec) -> PlannerSpec:
     if spec.id in PLANNERS:

@@ -7,11 +7,14 @@ Each module holds its planners and their compiled kernels: :mod:`.wavefront_desc
 
 from __future__ import annotations
 
-from ..registry import arrange
+from ...core.cspace import build
+from ..registry import arrange, register_space
 from . import astar, route_graph, wavefront_descent  # noqa: F401  (registration)
 
 #: The seven heuristics of the box-pushing paper, in the paper's order (Table 1): the order of ``all``.
 BOX_PUSHING = ("wrn", "wpn", "astar_c", "astar_rr", "tcmr", "tclv", "rg")
 arrange(BOX_PUSHING)
+#: The box's C-space (the pipeline takes it from its provider, the service's cache, when it has one).
+register_space("se2_lattice", build)
 
 __all__ = ["BOX_PUSHING"]

@@ -14,7 +14,7 @@ it, cells in and a :class:`GridPath` out:
 
 The first three come from *A survey of obstacle avoidance algorithms*
 (``../shared/papers/obstacle-avoidance-algorithms-survey.txt``), D* Lite from its
-AAAI 2002 paper.  None is registered as a planner yet.
+AAAI 2002 paper.  :mod:`.planners` registers them (space ``grid2d``).
 """
 
 from ._common import GridPath
@@ -22,6 +22,7 @@ from .astar import HEURISTICS, astar, is_admissible, suboptimality_bound
 from .bellman_ford import ShortestPaths, bellman_ford, bellman_ford_csr
 from .dijkstra import dijkstra, dijkstra_distances
 from .dstar_lite import DStarLite
+from . import planners  # noqa: F401,E402  (registration)
 
 __all__ = [
     "GridPath", "ShortestPaths", "HEURISTICS", "DStarLite",
