@@ -91,13 +91,28 @@ class Client:
     def get_environment(self, env_id: str) -> dict:
         return self._json("GET", f"/environments/{env_id}")
 
-    def upload_environment(self, environment: dict | str | pathlib.Path) -> dict:
-        """Store an environment: a dict is sent as JSON, a path as a multipart file upload."""
+    def upload_environment(self, environment: dict | str | pathlib.Path, **options) -> dict:
+        """Store an environment: a dict is sent as JSON, a path as a multipart file upload.
+
+        A path may be an environment file (``.json``, ``.geojson``), an SVG drawing or a
+        ROS ``map_server`` map's ``.yaml`` (its ``image:`` is sent beside it).  ``options``
+        of the two imports: ``name``, ``robot``, ``start``, ``goal`` (sent as JSON),
+        ``scale``, ``units`` (SVG), ``unknown`` (ROS); see ``POST /environments``.
+        """
         if isinstance(environment, dict):
             return self._json("POST", "/environments", json=environment)
         path = pathlib.Path(environment)
-        with path.open("rb") as handle:
-            return self._json("POST", "/environments", files={"file": (path.name, handle, "application/json")})
+        form = {key: json.dumps(value) if key in ("robot", "start", "goal") else str(value)
+                for key, value in options.items() if value is not None}
+        files = {"file": (path.name, path.read_bytes(), "image/svg+xml" if path.suffix.lower() == ".svg" else
+                          "application/yaml" if path.suffix.lower() in (".yaml", ".yml") else "application/json")}
+        if path.suffix.lower() in (".yaml", ".yml"):
+            image = next((line.split(":", 1)[1].strip().strip("'\"") for line in path.read_text().splitlines()
+                          if line.strip().startswith("image:")), None)
+            if image:
+                image_path = path.parent / image
+                files["image"] = (image_path.name, image_path.read_bytes(), "application/octet-stream")
+        return self._json("POST", "/environments", files=files, data=form)
 
     def update_environment(self, env_id: str, environment: dict, if_match: int | None = None) -> dict:
         headers = {"If-Match": str(if_match)} if if_match is not None else {}
