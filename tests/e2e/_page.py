@@ -169,13 +169,13 @@ def set_text(page, label: str, value: str) -> None:
 
 def check_only(page, session, planners) -> None:
     """Check exactly ``planners`` in the Compare tab's planner list (the tab opens with the paper's seven)."""
-    wait_until(lambda: session._planner_boxes, 30, message="the planner list")
-    for planner_id in list(session._planner_boxes):
-        box = page.get_by_label(planner_id, exact=True)
-        if planner_id in planners:
-            box.check()
-        else:
-            box.uncheck()
+    def boxes():
+        with session.lock:  # the list is built under the tab's lock: never read it half-built
+            return list(session._planner_boxes.items())
+
+    for planner_id, box in wait_until(boxes, 30, message="the planner list"):
+        if box.value != (planner_id in planners):  # (the page's state, as the tab last heard it)
+            page.get_by_label(planner_id, exact=True).set_checked(planner_id in planners)
     wait_until(lambda: sorted(session._checked_planners()) == sorted(planners), 30, message=f"only {planners} checked")
 
 
@@ -214,12 +214,24 @@ def upload_in_tab(page, session, document: dict, folder: Path):
                       f"the upload of {document['name']} to open")
 
 
+def settle(session, timeout: float = 60.0) -> None:
+    """Wait until the tab has done every environment operation queued so far (open, save, gallery refresh, ...):
+    they run one at a time, in order, on the tab's ops thread."""
+    session._ops.submit(lambda: None).result(timeout)
+
+
+def refresh_gallery(session, timeout: float = 60.0) -> None:
+    """Rebuild the tab's gallery from the API (as its Refresh button does) and wait until it is rebuilt with nothing
+    else queued: a click on a gallery button is lost when a rebuild removes the button first."""
+    session._ops.submit(session._refresh_gallery_guarded).result(timeout)
+
+
 def open_from_gallery(page, session, stored: dict):
     """Open a stored environment (an API answer: id, name, revision) with its gallery button: the tab's new draft.
     The gallery lists the oldest environments only: a module that relies on it has an API of its own."""
     open_tab(page, "Environments")
     previous = session.draft
-    page.get_by_role("button", name="Refresh gallery").click()
+    refresh_gallery(session)
     page.get_by_role("button", name=f"Open {stored['name']}", exact=True).click()
     return _new_draft(session, previous, lambda d: d.env_id == stored["id"] and d.revision == stored["revision"]
                       and not d.dirty, f"{stored['name']} to open from the gallery")

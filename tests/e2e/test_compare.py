@@ -13,7 +13,7 @@ import pytest
 
 from planlab_workbench._compare import DEFAULT_PLANNERS
 
-from ._page import check_only, open_environment, open_page, open_tab, plan_in_tab, session_of, wait_until
+from ._page import check_only, open_environment, open_tab, plan_in_tab, wait_until
 from .test_workbench import ROOM
 
 pytestmark = pytest.mark.e2e
@@ -28,28 +28,22 @@ def compared(client):
 
 @pytest.fixture(scope="module")
 def tab(browser, workbench, compared):
-    """A tab the tests below share: each sets the planners it needs (nothing else of the tab changes)."""
-    page, session = open_environment(browser, workbench, compared["id"])
-    yield page, session
-    page.close()
-
-
-@pytest.fixture
-def new_tab(browser, workbench, compared):
-    """A tab of the test's own, as it opens."""
+    """A tab the tests below share: each first checks the planners it needs (nothing else of the tab changes)."""
     page, session = open_environment(browser, workbench, compared["id"])
     yield page, session
     page.close()
 
 
 def _checked_in_browser(page, session) -> set[str]:
-    return {planner for planner in session._planner_boxes if page.get_by_label(planner, exact=True).is_checked()}
+    with session.lock:  # the list is built under the tab's lock: never read it half-built
+        planners = list(session._planner_boxes)
+    return {planner for planner in planners if page.get_by_label(planner, exact=True).is_checked()}
 
 
-def test_a_tab_opens_with_the_papers_seven_checked_and_keeps_its_choice(new_tab, browser, workbench, compared):
-    page, session = new_tab
+def test_a_tab_opens_with_the_papers_seven_checked_and_keeps_its_choice(tab, browser, workbench, compared):
+    page, session = tab
     open_tab(page, "Compare")
-    wait_until(lambda: set(session._planner_boxes) >= set(DEFAULT_PLANNERS), 30, message="the planner list")
+    check_only(page, session, DEFAULT_PLANNERS)  # as the tab opened (an earlier test may have checked others)
     assert _checked_in_browser(page, session) == set(DEFAULT_PLANNERS)
 
     page.get_by_label("wrn", exact=True).uncheck()
@@ -61,12 +55,9 @@ def test_a_tab_opens_with_the_papers_seven_checked_and_keeps_its_choice(new_tab,
     wait_until(lambda: not page.get_by_label("wrn", exact=True).is_checked(), 30, message="the rebuilt list")
     assert _checked_in_browser(page, session) == set(DEFAULT_PLANNERS) - {"wrn"}
 
-    # Another tab has its own choice: the seven again.
-    known = set(workbench.sessions)
-    other_page = open_page(browser, f"{workbench.url}/?env={compared['id']}")
+    # A new tab opens with the seven checked: it has its own choice.
+    other_page, other = open_environment(browser, workbench, compared["id"])  # (its planner list is loaded first)
     try:
-        other = session_of(workbench, known)
-        wait_until(lambda: set(other._planner_boxes) >= set(DEFAULT_PLANNERS), 30, message="the other tab's list")
         open_tab(other_page, "Compare")
         assert _checked_in_browser(other_page, other) == set(DEFAULT_PLANNERS)
     finally:

@@ -15,7 +15,7 @@ import re
 import pytest
 
 from ._page import (OPEN_TIMEOUT_S, canvas_png, changed_fraction, choose, click_world, open_from_gallery, open_page, open_tab,
-                    plan_in_tab, session_of, set_slider, unique, url_query, wait_for_camera, wait_until)
+                    plan_in_tab, session_of, set_slider, settle, unique, url_query, wait_for_camera, wait_until)
 from .conftest import stack
 
 pytestmark = pytest.mark.e2e
@@ -63,11 +63,12 @@ def room(tab, client):
 
 def test_open_environment_from_gallery(tab, client, screenshots):
     page, session = tab
+    settle(session)  # no gallery refresh of an earlier test still queued: only the click below rebuilds it
     stored = client.upload_environment({**ROOM, "name": unique("e2e-room")})
     assert session.draft.env_id != stored["id"]
     open_tab(page, "Environments")
     page.get_by_role("button", name="Refresh gallery").click()
-    page.get_by_role("button", name=f"Open {stored['name']}", exact=True).click()
+    page.get_by_role("button", name=f"Open {stored['name']}", exact=True).click()  # in the gallery once it is rebuilt
     wait_until(lambda: session.draft is not None and session.draft.env_id == stored["id"]
                and session.view.shown["obstacles"] == 2, 30, message="the room to open")
     wait_until(lambda: f"env={stored['id']}" in url_query(page), 10, message="the shareable URL")
