@@ -28,87 +28,13 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import os
-import statistics
 import sys
 import time
 
-import numpy as np
-
+from planlab.bench_classic import BLOCKED_SHARE, TARGETS, random_free, replan_case, timed, warm_up
 from planlab.core.occupancy import OccupancyGrid
-from planlab.planners.grid import DStarLite, astar, dijkstra
-
-BLOCKED_SHARE = 0.2
-CHANGE_SHARE = 0.01
-TARGETS = {"astar_ms": 100.0, "dijkstra_ms": 200.0, "replan_expansion_ratio": 0.20}
-
-
-def random_free(size: int, seed: int) -> np.ndarray:
-    free = np.random.default_rng(seed).random((size, size)) >= BLOCKED_SHARE
-    free[0, 0] = free[-1, -1] = True
-    return free
-
-
-def warm_up() -> None:
-    grid = OccupancyGrid.from_array(np.ones((4, 4), dtype=bool))
-    dijkstra(grid, (0, 0), (3, 3))
-    astar(grid, (0, 0), (3, 3))
-    planner = DStarLite(grid, (0, 0), (3, 3))
-    planner.plan()
-    planner.move_start((1, 1))
-    planner.update([(2, 2)], grid)
-    planner.replan()
-
-
-def timed(search, repeats: int) -> dict:
-    """Median wall and CPU milliseconds of ``repeats`` runs (after one untimed run), and the last result."""
-    search()
-    wall, cpu = [], []
-    for _ in range(repeats):
-        w0, c0 = time.perf_counter(), time.process_time()
-        result = search()
-        wall.append((time.perf_counter() - w0) * 1000.0)
-        cpu.append((time.process_time() - c0) * 1000.0)
-    return {"median_ms": statistics.median(wall), "cpu_median_ms": statistics.median(cpu), "min_ms": min(wall),
-            "expanded": result.expanded, "cost": result.cost, "found": result.found}
-
-
-def replan_case(free: np.ndarray, kind: str, seed: int) -> dict:
-    """D* Lite's first search, one change of ``kind``, its replan against a fresh A*."""
-    size = free.shape[0]
-    goal = (size - 1, size - 1)
-    planner = DStarLite(OccupancyGrid.from_array(free), (0, 0), goal)
-    w0 = time.perf_counter()
-    path = planner.plan()
-    plan_ms = (time.perf_counter() - w0) * 1000.0
-    changed = free.copy()
-    if kind == "obstacle_ahead":
-        walked = path.cells[len(path.cells) // 8]
-        planner.move_start(tuple(walked))
-        side = int(round(size * math.sqrt(CHANGE_SHARE)))
-        centre = path.cells[min(len(path.cells) // 8 + side, len(path.cells) - 1)]
-        j, i = np.clip(centre - side // 2, 0, size - side)
-        changed[j : j + side, i : i + side] = False
-    else:
-        cells = np.random.default_rng(seed).choice(size * size, size=int(CHANGE_SHARE * size * size), replace=False)
-        changed.flat[cells] = ~changed.flat[cells]
-    changed[planner.start] = changed[goal] = True
-    grid = OccupancyGrid.from_array(changed)
-    w0 = time.perf_counter()
-    planner.update(np.argwhere(changed != free), grid)
-    repaired = planner.replan()
-    replan_ms = (time.perf_counter() - w0) * 1000.0
-    w0 = time.perf_counter()
-    fresh = astar(grid, planner.start, goal)
-    fresh_ms = (time.perf_counter() - w0) * 1000.0
-    same = repaired.found == fresh.found and (not fresh.found or math.isclose(repaired.cost, fresh.cost, rel_tol=1e-12))
-    return {
-        "cells_changed": int((changed != free).sum()), "first_plan_expanded": planner.expanded[0],
-        "first_plan_ms": plan_ms, "replan_expanded": planner.expanded[-1], "replan_ms": replan_ms,
-        "fresh_astar_expanded": fresh.expanded, "fresh_astar_ms": fresh_ms,
-        "expansion_ratio": planner.expanded[-1] / max(fresh.expanded, 1), "same_cost": same,
-    }
+from planlab.planners.grid import astar, dijkstra
 
 
 def main(argv: list[str] | None = None) -> int:

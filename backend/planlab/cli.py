@@ -168,6 +168,8 @@ def cmd_bench(args) -> int:
 
     files = _environment_files(args.environments)
     environments = [load_environment(p) for p in files]
+    if args.family == "classic":
+        return _bench_classic(args, [env for env in environments if env.robot.kind == "point"])
     tasks = bench.make_tasks(environments, environment_ids=[str(p) for p in files], queries=args.queries, seed=args.seed,
                              resolutions=args.resolution or bench.DEFAULT_RESOLUTIONS, theta_steps=args.theta_steps,
                              verify=not args.no_verify)
@@ -187,6 +189,28 @@ def cmd_bench(args) -> int:
         print(bench.format_tables(summary))
         if args.out:
             print(f"wrote {args.out}/bench.json, rows.csv, tables.csv")
+    return EXIT_OK
+
+
+def _bench_classic(args, environments) -> int:
+    from . import bench_classic
+
+    with _progress(len(environments), "bench classic", "maps", args.quiet) as bar:
+        report = {"maps": bench_classic.run_maps(environments, queries=args.queries, seed=args.seed,
+                                                 progress=lambda done: bar.update(1))}
+    if args.grid_size:
+        report["large_grid"] = bench_classic.run_large_grid(args.grid_size, repeats=args.repeats, seed=args.seed)
+    if args.out:
+        out = Path(args.out)
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "classic.json").write_text(json.dumps(report, indent=1))
+    if args.json:
+        json.dump(report, sys.stdout)
+        sys.stdout.write("\n")
+    else:
+        print(bench_classic.format_report(report))
+        if args.out:
+            print(f"wrote {args.out}/classic.json")
     return EXIT_OK
 
 
@@ -268,7 +292,7 @@ def build_parser() -> argparse.ArgumentParser:
     grid_options(p)
     p.set_defaults(func=cmd_cspace)
 
-    p = sub.add_parser("bench", help="the paper's experiment: Tables 1 and 2")
+    p = sub.add_parser("bench", help="the paper's experiment (Tables 1 and 2), or --family classic")
     p.add_argument("environments", nargs="*", help="environment files or folders (default environments/)")
     p.add_argument("--queries", type=int, default=20, help="random queries per environment and resolution")
     p.add_argument("--seed", type=int, default=0)
@@ -279,6 +303,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true")
     p.add_argument("--no-verify", action="store_true", help="skip the independent verification of each path")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--family", choices=("box_pushing", "classic"), default="box_pushing",
+                   help="box_pushing: the box-pushing paper's Tables 1-2 (default); classic: the survey's and the "
+                        "chapter's planners for point and disc robots on the point-robot maps, and a large grid")
+    p.add_argument("--grid-size", type=int, default=1000,
+                   help="classic: cells along each side of the large random grid (0: none; default 1000)")
+    p.add_argument("--repeats", type=int, default=5, help="classic: timed runs of each large-grid search (median)")
     p.set_defaults(func=cmd_bench)
 
     p = sub.add_parser("figures", help="plan every environment with all seven heuristics and draw them")
