@@ -13,6 +13,7 @@ import numpy as np
 import viser
 
 from . import _geometry as geo
+from ._views import PATH_PARTS, PATH_VIEW, PathView
 
 OBSTACLE_COLOUR = (72, 76, 92)
 SELECTED_COLOUR = (255, 160, 30)
@@ -69,7 +70,7 @@ class SceneView:
         cell = 10 ** np.floor(np.log10(max(width, height) / 10))
         self.scene.add_grid("/map/ground", width=width, height=height, position=((x0 + x1) / 2, (y0 + y1) / 2, 0.0),
                             plane="xy", cell_size=float(cell), section_size=float(cell * 5))
-        self._segments("/map/bounds", [geo.ring_segments([[x0, y0], [x1, y0], [x1, y1], [x0, y1]], geo.Z_OUTLINE)],
+        self.segments("/map/bounds", [geo.ring_segments([[x0, y0], [x1, y0], [x1, y1], [x0, y1]], geo.Z_OUTLINE)],
                        (40, 40, 40), 2.0)
         obstacles = [o for o in environment.get("obstacles", []) if len(o.get("polygon", [])) >= 3]
         meshes = []
@@ -86,12 +87,12 @@ class SceneView:
         elif "/map/obstacles" in self._handles:
             self._handles["/map/obstacles"].visible = False
         outlines = [geo.ring_segments(o["polygon"], geo.Z_OUTLINE) for o in obstacles]
-        self._segments("/map/obstacle_outlines", outlines, (20, 20, 20), 1.5)
+        self.segments("/map/obstacle_outlines", outlines, (20, 20, 20), 1.5)
         if selected is not None and 0 <= selected < len(environment.get("obstacles", [])):
             ring = environment["obstacles"][selected]["polygon"]
-            self._segments("/map/selected", [geo.ring_segments(ring, geo.Z_OUTLINE + 0.002)], SELECTED_COLOUR, 4.0)
+            self.segments("/map/selected", [geo.ring_segments(ring, geo.Z_OUTLINE + 0.002)], SELECTED_COLOUR, 4.0)
         else:
-            self._segments("/map/selected", [], SELECTED_COLOUR, 4.0)
+            self.segments("/map/selected", [], SELECTED_COLOUR, 4.0)
         self.shown["obstacles"] = len(obstacles)
         self.shown["selected"] = selected
         self.draw_poses(environment)
@@ -103,7 +104,7 @@ class SceneView:
             if not pose:
                 continue
             x, y, theta = (list(pose) + [0.0])[:3]
-            self._segments(f"/map/{key}/outline", [geo.ring_segments(geo.place(outline, x, y, theta), geo.Z_OUTLINE)],
+            self.segments(f"/map/{key}/outline", [geo.ring_segments(geo.place(outline, x, y, theta), geo.Z_OUTLINE)],
                            colour, 2.5)
             self.scene.add_point_cloud(f"/map/{key}/point", np.array([[x, y, geo.Z_OUTLINE]]), colour,
                                        point_size=self._marker_size(), point_shape="circle", point_shading="flat")
@@ -114,7 +115,7 @@ class SceneView:
         x0, y0, x1, y1 = self._bounds
         return 0.012 * max(x1 - x0, y1 - y0)
 
-    def _segments(self, name: str, parts: Sequence[np.ndarray], colour, thickness: float, visible: bool = True):
+    def segments(self, name: str, parts: Sequence[np.ndarray], colour, thickness: float, visible: bool = True):
         segments = np.concatenate(parts) if parts else np.zeros((0, 2, 3))
         if len(segments) == 0:
             segments = np.zeros((1, 2, 3))
@@ -131,15 +132,15 @@ class SceneView:
         self.shown["draft_vertices"] = len(vertices)
         if not vertices:
             self.scene.add_point_cloud("/draft/vertices", np.zeros((1, 3)), DRAFT_COLOUR, visible=False)
-            self._segments("/draft/edges", [], DRAFT_COLOUR, 2.0)
-            self._segments("/draft/closing", [], DRAFT_COLOUR, 1.0)
+            self.segments("/draft/edges", [], DRAFT_COLOUR, 2.0)
+            self.segments("/draft/closing", [], DRAFT_COLOUR, 1.0)
             return
         points = np.column_stack([np.asarray(vertices, dtype=float), np.full(len(vertices), geo.Z_DRAFT)])
         self.scene.add_point_cloud("/draft/vertices", points, DRAFT_COLOUR, point_size=self._marker_size(),
                                    point_shape="circle", point_shading="flat")
-        self._segments("/draft/edges", [geo.ring_segments(vertices, geo.Z_DRAFT, closed=False)], DRAFT_COLOUR, 2.5)
+        self.segments("/draft/edges", [geo.ring_segments(vertices, geo.Z_DRAFT, closed=False)], DRAFT_COLOUR, 2.5)
         closing = [geo.ring_segments([vertices[-1], vertices[0]], geo.Z_DRAFT, closed=False)] if len(vertices) > 2 else []
-        self._segments("/draft/closing", closing, (150, 180, 230), 1.0)
+        self.segments("/draft/closing", closing, (150, 180, 230), 1.0)
 
     # -- C-space ----------------------------------------------------------------------
 
@@ -151,7 +152,7 @@ class SceneView:
         """
         if layer is None:
             self.scene.add_image("/cspace/layer", np.zeros((2, 2, 4), dtype=np.uint8), 1.0, 1.0, visible=False)
-            self._segments("/cspace/probe", [], LAYER_COLOUR, 2.0)
+            self.segments("/cspace/probe", [], LAYER_COLOUR, 2.0)
             self.shown.update(layer=None, layer_runs=0, layer_of=None)
             return
         runs = geo.layer_runs(layer)
@@ -164,7 +165,7 @@ class SceneView:
             position=(x0 + width / 2, y0 + height / 2, geo.Z_LAYER), cast_shadow=False, receive_shadow=False)
         if outline is not None and pose is not None:
             placed = geo.place(outline, pose[0], pose[1], layer["theta_deg"])
-            self._segments("/cspace/probe", [geo.ring_segments(placed, geo.Z_OUTLINE + 0.004)], (180, 30, 30), 2.5)
+            self.segments("/cspace/probe", [geo.ring_segments(placed, geo.Z_OUTLINE + 0.004)], (180, 30, 30), 2.5)
         self.shown.update(layer=layer["layer"], theta_deg=layer["theta_deg"], layer_runs=len(runs),
                           layer_cells=int(runs[:, 2].sum()) if len(runs) else 0)
 
@@ -233,44 +234,33 @@ class SceneView:
     # -- paths ----------------------------------------------------------------------
 
     def draw_paths(self, results: Sequence[dict], colours: dict[str, tuple], visible: dict[str, bool],
-                   robot: dict, show_3d: bool, stale: bool = False) -> None:
-        """Each planner's path in 2-D (with the footprint at every reconfiguration) and in the (x, y, θ) stack.
+                   robot: dict, show_3d: bool, views: dict[str, PathView], stale: bool = False) -> None:
+        """Each planner's results, drawn by its view (:mod:`._views`), on the map and in the (x, y, θ) stack.
 
         ``stale`` marks paths kept from an earlier pose (drawn in the colours given, grey)."""
-        outline = geo.expanded_footprint(robot)
         shown = {}
         for result in results:
             planner = result["planner"]
-            name = f"/paths/{planner}"
-            path = result.get("path") or []
-            on = bool(visible.get(planner, True)) and bool(path)
-            colour = colours[planner]
-            points2d = [[p[0], p[1]] for p in path]
-            self._segments(f"{name}/line", [geo.ring_segments(points2d, geo.Z_PATH, closed=False)] if path else [],
-                           colour, 3.0, visible=on)
-            outlines = [geo.ring_segments(geo.place(outline, *pose[:3]), geo.Z_PATH) for pose in geo.reconfiguration_points(result)]
-            self._segments(f"{name}/footprints", outlines, colour, 1.5, visible=on)
-            curve = geo.path_segments_3d(path, self.stack_height / 360.0) if path else np.zeros((0, 2, 3))
-            self._segments(f"{name}/curve3d", [curve], colour, 3.0, visible=on and show_3d)
-            shown[planner] = {"visible": on, "points": len(path), "footprints": len(outlines), "stale": stale,
-                              "colour": tuple(int(c) for c in colour), "end": list(path[-1]) if path else None}
+            on = bool(visible.get(planner, True)) and bool(result.get("path"))
+            shown[planner] = views.get(planner, PATH_VIEW).draw(self, result, colours[planner], robot, on=on,
+                                                                show_3d=show_3d, stale=stale)
         self.shown["paths"] = shown
 
     def clear_paths(self, planners: Sequence[str]) -> None:
         for planner in planners:
-            for part in ("line", "footprints", "curve3d"):
-                self._segments(f"/paths/{planner}/{part}", [], (0, 0, 0), 1.0)
+            for part in PATH_PARTS:
+                self.segments(f"/paths/{planner}/{part}", [], (0, 0, 0), 1.0)
         self.shown["paths"] = {}
         self.draw_robot_at(None, {})
 
-    def draw_robot_at(self, pose, robot: dict, colour=(20, 20, 20)) -> None:
-        """The animated box (the expanded footprint, filled) at one configuration of a path."""
+    def draw_robot_at(self, pose, robot: dict, colour=(20, 20, 20), view: PathView = PATH_VIEW) -> None:
+        """The animated robot (its expanded outline, as ``view`` places it) at one configuration of a path."""
         if pose is None:
-            self._segments("/anim/outline", [], colour, 3.0)
+            self.segments("/anim/outline", [], colour, 3.0)
             self.shown["anim_pose"] = None
             return
-        placed = geo.place(geo.expanded_footprint(robot), *pose)
-        self._segments("/anim/outline", [geo.ring_segments(placed, geo.Z_PATH + 0.005)], colour, 3.5)
+        placed = view.outline_at(robot, pose)
+        self.segments("/anim/outline", [geo.ring_segments(placed, geo.Z_PATH + 0.005)], colour, 3.5)
         self.shown["anim_pose"] = [float(v) for v in pose]
 
     def draw_expansion(self, cells: np.ndarray, layer: dict | None, resolution: float, bounds: Sequence[float]) -> None:

@@ -26,18 +26,21 @@ import numpy as np
 import plotly.graph_objects as go
 import viser
 from plotly.subplots import make_subplots
-from viser import _messages
 
 from planlab.client import TERMINAL_STATUSES, ApiError
 
 from . import _geometry as geo
 from ._api import ApiLink, is_unreachable
+from ._browser import requested_env_id, show_env_id
 from ._compare import (DEFAULT_PLANNERS, STALE_COLOUR, format_value as _format, latency_strip, metrics_chart,
                        metrics_table)
 from ._draft import Draft, footprint_size, new_environment
+from ._follower import JobFollower
 from ._handles import PoseHandles
+from ._player import Player
 from ._replan import Answer, Replanner, lanes
 from ._scene import PLANNER_COLOURS, SceneView
+from ._views import PATH_VIEW, views_of
 
 log = logging.getLogger(__name__)
 
@@ -53,10 +56,9 @@ REPLAY_SECONDS = 3.0
 STACK_LAYERS = 18
 #: How long one live re-planning request lets the API hold the answer (``POST /plan``'s ``wait_ms``, its maximum).
 LIVE_WAIT_MS = 10_000
-#: How long a tab waits for its browser to say which ``?env=`` its URL asks for. The browser answers once it has
-#: handled every message sent before the question, which takes seconds in a busy browser (software WebGL,
-#: plotly's script); a tab that closes ends the wait at once.
-URL_ANSWER_TIMEOUT_S = 60.0
+#: Seconds between the steps of the path animation and of the θ-layer sweep.
+PATH_STEP_S = 0.05
+SWEEP_STEP_S = 0.3
 
 
 def _guarded(method):
@@ -104,8 +106,9 @@ class Session:
         self.paths_stale = False
         self.result_revision: int | None = None
         self.job_id: str | None = None
+        self.follower = JobFollower(self.api, lambda: self.closed, self.notify)
         #: What the tab showed of each job it followed: ``{job id: [{"status", "progress", "message"}, ...]}``.
-        self.job_updates: dict[str, list[dict]] = {}
+        self.job_updates = self.follower.updates
         self.layer_cache: dict[tuple, dict] = {}
         self.layer: dict | None = None
         self.wanted_layer: int | None = None
@@ -121,13 +124,11 @@ class Session:
         self._param_handles: list = []
         self._visibility_boxes: dict[str, viser.GuiCheckboxHandle] = {}
         self._gizmos: list = []
-        self._playing_layers = False
-        self._playing_path = False
-        self._replay_stop = threading.Event()
+        self.player = Player(name=f"planlab-tab{client.client_id}-player")
 
         # The page's ?env= is asked for before the GUI is sent, so that the browser answers before it parses the
         # GUI; the gallery loads meanwhile (see _load_everything).
-        self._url_env = self._jobs.submit(self._requested_env_id)
+        self._url_env = self._jobs.submit(requested_env_id, client)
         self.handles = PoseHandles(client.scene, self._on_handle)
         self.replanner = Replanner(self._plan_call, self._show_answer, name=f"planlab-tab{client.client_id}-replan")
         self._build_gui()
@@ -137,8 +138,7 @@ class Session:
 
     def close(self) -> None:
         self.closed = True
-        self._playing_layers = self._playing_path = False
-        self._replay_stop.set()
+        self.player.close()
         self.link.unsubscribe(self._on_api_state)
         self._ops.shutdown(wait=False, cancel_futures=True)
         self._jobs.shutdown(wait=False, cancel_futures=True)
@@ -301,22 +301,6 @@ class Session:
             return
         self._load_everything()
 
-    def _requested_env_id(self) -> str | None:
-        """The ``?env=<id>`` of the page's URL, read through the browser's localStorage.
-
-        The key is the tab's own: the tabs of one browser share its localStorage, and two tabs opening at
-        once must not read each other's URL."""
-        key = f"planlab-env-{self.client.client_id}"
-        self.client._websock_connection.queue_message(_messages.RunJavascriptMessage(
-            source=f"localStorage.setItem('viser-user:{key}', "
-                   "new URLSearchParams(window.location.search).get('env') || '');"))
-        try:
-            value = self.client.local_storage.get_item(key, timeout=URL_ANSWER_TIMEOUT_S)
-        except (RuntimeError, TimeoutError):  # the tab closed, or a browser that never answers
-            return None
-        self.client.local_storage.remove_item(key)
-        return value or None
-
     def _url_env_id(self) -> str | None:
         """The page's ``?env=`` once the browser has said it (None without one, or when the tab closed)."""
         try:
@@ -326,9 +310,7 @@ class Session:
 
     def _show_url(self, env_id: str | None) -> None:
         """Put ``?env=<id>`` into the address bar, so that the URL is shareable."""
-        query = f"?env={env_id}" if env_id else "?"
-        self.client._websock_connection.queue_message(_messages.RunJavascriptMessage(
-            source=f"window.history.replaceState(null, '', window.location.pathname + {json.dumps(query)});"))
+        show_env_id(self.client, env_id)
         self.gui_share.content = f"Share: `?env={env_id}`" if env_id else ""
 
     def _load_everything(self, env_id: str | None = None) -> None:
@@ -738,7 +720,7 @@ class Session:
             mover = scene.add_transform_controls("/edit/move", scale=size, position=(*centre, 0.05),
                                                  active_axes=(True, True, False), disable_rotations=True,
                                                  disable_sliders=False, depth_test=False)
-            outline = self.view._segments("/map/selected", [geo.ring_segments(polygon, geo.Z_OUTLINE + 0.002)],
+            outline = self.view.segments("/map/selected", [geo.ring_segments(polygon, geo.Z_OUTLINE + 0.002)],
                                           (255, 160, 30), 4.0)
 
             @mover.on_update
@@ -797,10 +779,10 @@ class Session:
         self.gui_cspace_job.content = "Submitting the C-space build…"
         try:
             job = self.api.build_cspace(target[0], **grid)
-            job = self._watch_job(job["id"], self.gui_cspace_progress, self.gui_cspace_job)
+            job = self.follower.follow(job["id"], self.gui_cspace_progress, self.gui_cspace_job)
         finally:
             self.gui_cspace_progress.visible = False
-        if not self._job_succeeded(job, self.gui_cspace_job, "C-space build"):
+        if not self.follower.succeeded(job, self.gui_cspace_job, "C-space build"):
             return
         summary = self.api.result(job["id"])
         nt, ny, nx = summary["grid"]["shape"]
@@ -862,18 +844,15 @@ class Session:
                                             f"{cells} blocked cells{note}")
 
     def _toggle_layer_sweep(self) -> None:
-        if not self.gui_play_layers.value or self._playing_layers:
-            self._playing_layers = bool(self.gui_play_layers.value)
-            return
-        self._playing_layers = True
+        if not self.gui_play_layers.value:
+            self.player.stop("layers")
+        elif not self.player.playing("layers"):
+            self.player.play("layers", self._step_layers, SWEEP_STEP_S)
 
-        def sweep() -> None:
-            while self._playing_layers and not self.closed:
-                steps = int(self.gui_theta_steps.value)
-                self.gui_layer.value = (int(self.gui_layer.value) + 1) % max(steps, 1)
-                time.sleep(0.3)
-
-        threading.Thread(target=sweep, daemon=True).start()
+    def _step_layers(self) -> bool:
+        steps = int(self.gui_theta_steps.value)
+        self.gui_layer.value = (int(self.gui_layer.value) + 1) % max(steps, 1)
+        return not self.closed
 
     def _toggle_stack(self) -> None:
         if self._syncing:
@@ -957,8 +936,8 @@ class Session:
     @_guarded
     def _follow_job(self, job_id: str, planners: list[str], revision: int | None, seq: int, started: float) -> None:
         try:
-            job = self._watch_job(job_id, self.gui_plan_progress, self.gui_job_status)
-            if self._job_succeeded(job, self.gui_job_status, "Plan"):
+            job = self.follower.follow(job_id, self.gui_plan_progress, self.gui_job_status)
+            if self.follower.succeeded(job, self.gui_job_status, "Plan"):
                 result = self.api.result(job_id)
                 wall_ms = 1000 * (time.perf_counter() - started)
 
@@ -979,54 +958,6 @@ class Session:
                 self.gui_cancel.disabled = True
                 self.gui_plan_progress.visible = False
 
-    def _watch_job(self, job_id: str, bar, status) -> dict:
-        """Follow a job by its event stream (polling when the stream breaks) until it ends."""
-        job: dict = {"status": "queued"}
-        try:
-            for job in self.api.events(job_id):
-                self._show_progress(job, bar, status)
-                if job["status"] in ("succeeded", "failed", "cancelled"):
-                    return job
-        except ApiError as error:
-            if not is_unreachable(error) and error.status != 404:
-                raise
-        except Exception:  # the stream broke mid-way (API restart); polling below picks it up
-            log.info("event stream of job %s broke; polling", job_id)
-        deadline = time.monotonic() + 600
-        while time.monotonic() < deadline and not self.closed:
-            try:
-                job = self.api.job(job_id)
-            except ApiError as error:
-                if not is_unreachable(error):
-                    raise
-                time.sleep(0.5)
-                continue
-            self._show_progress(job, bar, status)
-            if job["status"] in ("succeeded", "failed", "cancelled"):
-                return job
-            time.sleep(0.2)
-        return job
-
-    def _show_progress(self, job: dict, bar, status) -> None:
-        progress = float(job.get("progress") or 0.0)
-        self.job_updates.setdefault(job["id"], []).append(
-            {"status": job["status"], "progress": progress, "message": job.get("message")})
-        bar.value = max(0.0, min(100.0, 100.0 * progress))
-        status.content = f"Job `{job['id']}`: {job['status']} {100 * progress:.0f}% {job.get('message') or ''}"
-
-    def _job_succeeded(self, job: dict, status, what: str) -> bool:
-        """True for a succeeded job; otherwise say how it ended (a failure with the API's reason, also as a notification)."""
-        if job["status"] == "succeeded":
-            return True
-        if job["status"] == "cancelled":
-            status.content = f"{what} (job `{job['id']}`) was cancelled."
-            return False
-        error = job.get("error") or {}
-        message = error.get("message") or job.get("message") or "no reason given"
-        status.content = f"{what} (job `{job['id']}`) **{job['status']}**: {message}"
-        self.notify(f"{what} failed", message, color="red", seconds=20.0)
-        return False
-
     @_guarded
     def _cancel_job(self) -> None:
         job_id = self.job_id
@@ -1043,7 +974,7 @@ class Session:
         self.gui_latency.content = ""
         self.gui_chart.visible = False
         self.gui_job_status.content = ""
-        self._replay_stop.set()
+        self.player.stop("replay")
         self.view.draw_expansion(np.zeros((0, 2), dtype=np.int64), None, 1.0, (0, 0, 0, 0))
 
     def _show_results(self, live: bool = False) -> None:
@@ -1196,7 +1127,7 @@ class Session:
             if self.paths_stale:
                 colours = dict.fromkeys(colours, STALE_COLOUR)
             self.view.draw_paths(self.result["results"], colours, visible, robot, bool(self.gui_stack.value),
-                                 stale=self.paths_stale)
+                                 views_of(self.planners), stale=self.paths_stale)
 
     def _result_of(self, planner: str) -> dict | None:
         for entry in (self.result or {}).get("results", []):
@@ -1212,25 +1143,26 @@ class Session:
                 return
             pose = geo.interpolate(entry["path"], float(self.gui_anim_t.value))
             self.view.draw_robot_at(pose, self.draft.environment.get("robot", {"kind": "point"}),
-                                    self._colours().get(entry["planner"], (0, 0, 0)))
+                                    self._colours().get(entry["planner"], (0, 0, 0)),
+                                    views_of(self.planners).get(entry["planner"], PATH_VIEW))
+
+    @property
+    def _playing_path(self) -> bool:
+        return self.player.playing("path")
 
     def _toggle_path_play(self) -> None:
-        if not self.gui_anim_play.value or self._playing_path:
-            self._playing_path = bool(self.gui_anim_play.value)
-            return
-        self._playing_path = True
+        if not self.gui_anim_play.value:
+            self.player.stop("path")
+        elif not self.player.playing("path"):
+            self.player.play("path", self._step_path, PATH_STEP_S)
 
-        def play() -> None:
-            while self._playing_path and not self.closed:
-                value = float(self.gui_anim_t.value) + 0.01
-                self.gui_anim_t.value = 0.0 if value > 1.0 else value
-                time.sleep(0.05)
-
-        threading.Thread(target=play, daemon=True).start()
+    def _step_path(self) -> bool:
+        value = float(self.gui_anim_t.value) + 0.01
+        self.gui_anim_t.value = 0.0 if value > 1.0 else value
+        return not self.closed
 
     def _stop_animations(self) -> None:
-        self._playing_path = self._playing_layers = False
-        self._replay_stop.set()
+        self.player.stop()
         self._syncing, syncing = True, self._syncing
         try:
             self.gui_anim_play.value = False
@@ -1244,26 +1176,25 @@ class Session:
             self.notify("Search replay", "Plan with a planner that reports its expansion order (A*) first.",
                         color="yellow", seconds=5.0)
             return
-        self._replay_stop.set()
-        self._replay_stop = stop = threading.Event()
         expansion = np.asarray(entry["expansion"], dtype=np.int64).reshape(-1, 3)
         grid = (self.result or {}).get("grid") or self._grid()
         bounds = self.draft.environment["bounds"]
 
-        def replay() -> None:
-            k = int(self.gui_layer.value)
-            on_layer = expansion[expansion[:, 0] == k][:, 1:]
-            steps = REPLAY_STEPS
-            for step in range(1, steps + 1):
-                if stop.is_set() or self.closed:
-                    return
-                count = int(len(on_layer) * step / steps)
-                self.view.draw_expansion(on_layer[:count], None, grid["resolution"], bounds)
-                self.gui_replay_info.content = (f"{entry['planner']}: {count} of {len(on_layer)} expansions on layer {k} "
-                                                f"({len(expansion)} in all)")
-                time.sleep(REPLAY_SECONDS / steps)
+        k = int(self.gui_layer.value)
+        on_layer = expansion[expansion[:, 0] == k][:, 1:]
+        steps = iter(range(1, REPLAY_STEPS + 1))
 
-        threading.Thread(target=replay, daemon=True).start()
+        def replay() -> bool:
+            step = next(steps, None)
+            if step is None or self.closed:
+                return False
+            count = int(len(on_layer) * step / REPLAY_STEPS)
+            self.view.draw_expansion(on_layer[:count], None, grid["resolution"], bounds)
+            self.gui_replay_info.content = (f"{entry['planner']}: {count} of {len(on_layer)} expansions on layer {k} "
+                                            f"({len(expansion)} in all)")
+            return True
+
+        self.player.play("replay", replay, REPLAY_SECONDS / REPLAY_STEPS)
 
     # ------------------------------------------------------------------ benchmark
 
@@ -1280,10 +1211,10 @@ class Session:
             job = self.api.submit_benchmark(environment_ids=[target[0]], queries=int(self.gui_bench_queries.value),
                                             seed=int(self.gui_bench_seed.value), resolutions=[grid["resolution"]],
                                             theta_steps=grid["theta_steps"])
-            job = self._watch_job(job["id"], self.gui_bench_progress, self.gui_bench_tables)
+            job = self.follower.follow(job["id"], self.gui_bench_progress, self.gui_bench_tables)
         finally:
             self.gui_bench_progress.visible = False
-        if not self._job_succeeded(job, self.gui_bench_tables, "Benchmark"):
+        if not self.follower.succeeded(job, self.gui_bench_tables, "Benchmark"):
             return
         report = self.api.result(job["id"])
         self.gui_bench_tables.content = _benchmark_tables(report)
