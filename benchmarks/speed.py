@@ -45,7 +45,7 @@ import numpy as np
 
 from planlab.bench import draw_queries, warm_up
 from planlab.client import TERMINAL_STATUSES, Client
-from planlab.core import cspace, kernels
+from planlab.core import cspace, lattice
 from planlab.core.environment import Environment, load_environment, parse_environment
 from planlab.core.grid import make_grid
 from planlab.planners.box_pushing._query import compute_goal_field
@@ -122,7 +122,7 @@ def clutter_environment(seed: int = CLUTTER_SEED, count: int = CLUTTER_COUNT) ->
     document = {"name": "random-clutter", "bounds": [0, 0, 100, 100], "obstacles": obstacles, "robot": robot}
     env = parse_environment(document)
     space = cspace.build(env, make_grid(env, RESOLUTION, THETA_STEPS))
-    goal = _free_voxel_near(space, np.flatnonzero((space.flat & kernels.VOXEL) == 0), CLUTTER_GOAL_NEAR)
+    goal = _free_voxel_near(space, np.flatnonzero((space.flat & lattice.VOXEL) == 0), CLUTTER_GOAL_NEAR)
     reach = compute_goal_field("wavefront", space, goal)
     start = _free_voxel_near(space, np.flatnonzero(reach > 0), CLUTTER_START_NEAR)
     configuration = lambda flat: [float(v) for v in space.grid.configuration_of(space.voxel(flat))]
