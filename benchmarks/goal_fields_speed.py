@@ -4,7 +4,7 @@
 
 For each figure-11 map (environments/[a-e]-*.json) the C-space is built at
 ``--resolution`` / ``--theta``; ``--goals`` random free goal voxels (seeded) are
-drawn, and for each goal ``box_astar.link_distance`` (new), ``box_astar.link_distance_rays``
+drawn, and for each goal ``box_links.link_distance`` (new), ``box_links.link_distance_rays``
 (old) and ``search.wavefront`` are timed ``--repeats`` times, interleaved so that
 load swings hit all three alike; a goal's figure is its fastest repeat, a map's the
 median over its goals.  The two link kernels' outputs are compared on every goal.
@@ -28,7 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
-from planlab.planners.box_pushing import astar as box_astar
+from planlab.planners.box_pushing import links as box_links
 from planlab.core import cspace_kernels
 from planlab.core import lattice
 from planlab.core import search
@@ -50,7 +50,7 @@ def warm_up() -> None:
     bits = np.zeros((2, 2, 2), dtype=np.uint8)
     cspace_kernels.close_edges(bits)
     flat = bits.reshape(-1)
-    for fn in (box_astar.link_distance, box_astar.link_distance_rays, search.wavefront):
+    for fn in (box_links.link_distance, box_links.link_distance_rays, search.wavefront):
         fn(flat, 0, 2, 2, 2)
 
 
@@ -68,8 +68,8 @@ def measure_map(path: Path, resolution: float, theta: int, goals: int, repeats: 
         goal = int(goal)
         best = {"new": float("inf"), "old": float("inf"), "wave": float("inf")}
         for _ in range(repeats):
-            t_new, links_new = timed(box_astar.link_distance, flat, goal, nt, ny, nx)
-            t_old, links_old = timed(box_astar.link_distance_rays, flat, goal, nt, ny, nx)
+            t_new, links_new = timed(box_links.link_distance, flat, goal, nt, ny, nx)
+            t_old, links_old = timed(box_links.link_distance_rays, flat, goal, nt, ny, nx)
             t_wave, _ = timed(search.wavefront, flat, goal, nt, ny, nx)
             best["new"] = min(best["new"], t_new)
             best["old"] = min(best["old"], t_old)

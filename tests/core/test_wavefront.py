@@ -9,7 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from planlab.planners.box_pushing import astar as box_astar
+from planlab.planners.box_pushing import links as box_links
 from planlab.core import cspace_kernels
 from planlab.core import lattice
 from planlab.core import search
@@ -77,8 +77,8 @@ def python_link_distance(bits, goal, nt, ny, nx):
 
 @pytest.mark.parametrize("kernel, reference", [
     (search.wavefront, python_bfs),
-    (box_astar.link_distance, python_link_distance),
-    (box_astar.link_distance_rays, python_link_distance),
+    (box_links.link_distance, python_link_distance),
+    (box_links.link_distance_rays, python_link_distance),
 ], ids=["wavefront", "link_distance", "link_distance_rays"])
 @settings(max_examples=60, deadline=None)
 @given(st.integers(1, 5), st.integers(1, 7), st.integers(1, 7), st.floats(0, 0.5), st.integers(0, 2**32 - 1))
@@ -132,8 +132,8 @@ def test_run_search_equals_ray_search(nt, ny, nx, density, theta_modes, closed, 
         bits[goal] |= lattice.VOXEL
     else:
         bits[goal] &= ~lattice.VOXEL  # its edges stay as drawn (closed or not)
-    new = box_astar.link_distance(bits, goal, nt, ny, nx)
-    old = box_astar.link_distance_rays(bits, goal, nt, ny, nx)
+    new = box_links.link_distance(bits, goal, nt, ny, nx)
+    old = box_links.link_distance_rays(bits, goal, nt, ny, nx)
     assert new.dtype == np.int32 and new.shape == (bits.size,)
     assert np.array_equal(new, old)
     if blocked_goal:
@@ -146,12 +146,12 @@ def test_full_theta_cycle_is_one_run_and_a_cut_cycle_wraps():
     nt, ny, nx = 6, 1, 1
     bits = np.zeros(nt, dtype=np.uint8)
     bits[:] |= lattice.EDGE_X | lattice.EDGE_Y  # a single cell: θ moves only
-    assert list(box_astar.link_distance(bits, 2, nt, ny, nx)) == [1, 1, 0, 1, 1, 1]
+    assert list(box_links.link_distance(bits, 2, nt, ny, nx)) == [1, 1, 0, 1, 1, 1]
     bits[3] |= lattice.EDGE_T  # 3 -> 4 blocked: the run is 4, 5, 0, 1, 2, 3 going up
-    assert list(box_astar.link_distance(bits, 2, nt, ny, nx)) == [1, 1, 0, 1, 1, 1]
+    assert list(box_links.link_distance(bits, 2, nt, ny, nx)) == [1, 1, 0, 1, 1, 1]
     bits[0] |= lattice.EDGE_T  # and 0 -> 1: runs {4, 5, 0} and {1, 2, 3}, no way between
-    assert list(box_astar.link_distance(bits, 2, nt, ny, nx)) == [-1, 1, 0, 1, -1, -1]
-    assert list(box_astar.link_distance(bits, 5, nt, ny, nx)) == [1, -1, -1, -1, 1, 0]
+    assert list(box_links.link_distance(bits, 2, nt, ny, nx)) == [-1, 1, 0, 1, -1, -1]
+    assert list(box_links.link_distance(bits, 5, nt, ny, nx)) == [1, -1, -1, -1, 1, 0]
 
 
 def test_links_count_turns_on_an_l_shaped_corridor():
@@ -161,7 +161,7 @@ def test_links_count_turns_on_an_l_shaped_corridor():
     bits[0, 0, :] = 0
     bits[0, :, 3] = 0
     cspace_kernels.close_edges(bits)
-    links = box_astar.link_distance(bits.reshape(-1), 0, nt, ny, nx).reshape(ny, nx)
+    links = box_links.link_distance(bits.reshape(-1), 0, nt, ny, nx).reshape(ny, nx)
     assert list(links[0]) == [0, 1, 1, 1]
     assert list(links[1:, 3]) == [2, 2, 2]
     assert np.all(links[1:, :3] == -1)

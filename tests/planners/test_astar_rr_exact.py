@@ -23,7 +23,7 @@ import numpy as np
 import pytest
 
 from planlab.planners.box_pushing import astar as box_astar
-from planlab.core import cspace_kernels
+from planlab.planners.box_pushing import links as box_links
 from planlab.core import lattice
 from planlab.core.cspace import CSpace
 from planlab.core.environment import parse_environment
@@ -266,7 +266,7 @@ def astar_rr_from_every_start(bits3: np.ndarray, goal: int, starts):
     """``{start: (path, turns, moves)}`` of the A*RR kernel, as the planner calls it (links from the goal)."""
     nt, ny, nx = bits3.shape
     bits = bits3.reshape(-1)
-    links = box_astar.link_distance(bits, goal, nt, ny, nx)
+    links = box_links.link_distance(bits, goal, nt, ny, nx)
     n = bits.size
     slot, vslot = lattice.sparse_index("test_rr_states", 6 * n), lattice.sparse_index("test_rr_voxels", n)
     out = {}

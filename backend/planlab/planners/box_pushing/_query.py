@@ -29,6 +29,7 @@ from ...core.problem import Problem
 from ...core.result import PlanResult
 from ...core.search import wavefront
 from ...core.verify import PathVerifier
+from .links import link_distance
 
 #: ``cache(name, space, goal_flat, compute) -> array``: a per-goal field, computed by
 #: ``compute(name, space, goal_flat)`` on a miss (the pipeline's LRU; or no cache at all).
@@ -41,8 +42,6 @@ def compute_goal_field(name: str, space: CSpace, goal_flat: int) -> np.ndarray:
     * ``wavefront``: int32 moves to the goal over the 6-neighbourhood, -1 where unreachable;
     * ``links``: the fewest straight segments to the goal (A*RR's exact turn bound), -1 where unreachable.
     """
-    from .astar import link_distance
-
     grid = space.grid
     if name == "wavefront":
         return wavefront(space.flat, goal_flat, grid.nt, grid.ny, grid.nx)
