@@ -120,3 +120,23 @@ def test_burst_probe_short():
 def test_workbench_drag_short():
     out = run_benchmark("workbench_drag.py", "--drags", "1", "--seconds", "1").stdout
     assert "drag 1:" in out and "median:" in out and "release → every path drawn" in out, out
+
+
+def test_grid_speed_short():
+    report = json.loads(run_benchmark("grid_speed.py", "--quick", "--json").stdout)
+    assert report["map"]["size"] == 200
+    assert report["dijkstra"]["cost"] == report["astar_octile"]["cost"] and report["dijkstra"]["found"]
+    assert all(case["same_cost"] for case in report["dstar_lite"].values())
+
+
+def test_make_sample_maps_draws_the_shipped_imports(tmp_path):
+    # run from a copy, so that it writes beside the copy: what it draws must be what ships
+    (tmp_path / "benchmarks").mkdir()
+    script = tmp_path / "benchmarks" / "make_sample_maps.py"
+    script.write_bytes((ROOT / "benchmarks" / "make_sample_maps.py").read_bytes())
+    proc = subprocess.run([str(PYTHON), str(script), "--measure", "--repeats", "1"], cwd=tmp_path, capture_output=True,
+                          text=True, timeout=RUN_TIMEOUT_S)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    for name in ("warehouse.pgm", "warehouse.yaml", "floorplan.svg"):
+        assert (tmp_path / "environments" / "imports" / name).read_bytes() == (ROOT / "environments" / "imports" / name).read_bytes(), name
+    assert "warehouse" in proc.stdout and "ms" in proc.stdout
