@@ -1,4 +1,9 @@
-"""Potential fields: the chapter's potentials, local minima found and reported, PSO never worse than the defaults."""
+"""Potential fields: the chapter's potentials, local minima found and reported, PSO never worse than the defaults.
+
+Convex obstacles: a stop in front of one is right only where U has a minimum, which
+:func:`minima_in_front` predicts independently of the planner (the goal behind a flat face,
+its foot on the face); everywhere else the descent must slide round and reach the goal.
+"""
 
 from __future__ import annotations
 
@@ -6,21 +11,72 @@ import math
 
 import numpy as np
 import pytest
-from shapely.geometry import LineString, Point, box
+from scipy.optimize import minimize_scalar
+from shapely import affinity
+from shapely.geometry import LineString, Point, Polygon, box
 
 from planlab.planners.fields import FieldFactors, apf, apf_pso, potential_field
-from planlab.planners.fields.apf import DEFAULT_K_A, DEFAULT_K_REP, DEFAULT_STEP, _field, descend
+from planlab.planners.fields.apf import DEFAULT_K_A, DEFAULT_K_REP, DEFAULT_STEP, DEFAULT_WINDOW, _field, descend
 from planlab.planners.fields.apf_pso import FAIL_PENALTY
 from planlab.core.workspace import Workspace
 
 
-def assert_reached(result, m, kit):
+def assert_reached(result, m, kit, step=DEFAULT_STEP):
     assert result.found and result.reason == "reached the goal", result.reason
     assert result.local_minimum is None
     assert np.array_equal(result.path[0], m.start) and np.array_equal(result.path[-1], m.goal)
     kit.assert_collision_free(result.path, m.obstacles, m.radius, m.bounds)
-    assert np.hypot(*np.diff(result.path, axis=0).T).max() <= DEFAULT_STEP + 1e-12
+    assert np.hypot(*np.diff(result.path, axis=0).T).max() <= step + 1e-12
     assert result.collision_free
+
+
+def potential(q, obstacles, goal, radius, k_a=DEFAULT_K_A, k_rep=DEFAULT_K_REP, d0=1.0, n=2):
+    """U of (12.6) + (12.9) at q, from shapely distances (independent of the kernels)."""
+    g = math.dist(q, goal)
+    u = 0.5 * k_a * g**2
+    for polygon in obstacles:
+        d = polygon.distance(Point(q)) - radius
+        if d <= 0:
+            return math.inf
+        if d < d0:
+            u += 0.5 * k_rep * (1 / d - 1 / d0) ** 2 * g**n
+    return u
+
+
+def faces(polygon):
+    """(a, b, unit tangent, outward unit normal, length) of each edge, counter-clockwise."""
+    ring = np.asarray(polygon.exterior.coords)[:-1]
+    if not polygon.exterior.is_ccw:
+        ring = ring[::-1]
+    for a, b in zip(ring, np.roll(ring, -1, axis=0)):
+        length = float(np.hypot(*(b - a)))
+        t = (b - a) / length
+        yield a, b, t, np.array([t[1], -t[0]]), length
+
+
+def balance(behind, radius, k_a=DEFAULT_K_A, k_rep=DEFAULT_K_REP, d0=1.0, n=2):
+    """Distance from a face of the point on the goal's line normal to it where U is least (goal ``behind`` it)."""
+    def along(s):
+        return 0.5 * k_a * (behind + s) ** 2 + 0.5 * k_rep * (1 / (s - radius) - 1 / d0) ** 2 * (behind + s) ** n
+
+    return minimize_scalar(along, bounds=(radius + 1e-12, radius + d0), method="bounded", options={"xatol": 1e-12}).x
+
+
+def minima_in_front(polygon, goal, radius):
+    """The local minima of U (default factors) a single convex polygon makes: one per face the goal is behind,
+    with its foot strictly between the face's ends, on the foot's normal where the repulsion balances the attraction."""
+    goal = np.asarray(goal, dtype=float)
+    out = []
+    for a, b, t, normal, length in faces(polygon):
+        foot, behind = np.dot(goal - a, t) / length, -np.dot(goal - a, normal)
+        if behind > 0 and 0 < foot < 1:
+            out.append(a + foot * (b - a) + balance(behind, radius) * normal)
+    return out
+
+
+#: Convex obstacles in [0, 20]²: a square pillar, a triangle, a long wall segment at 20°.
+CONVEX = {"square": box(8, 8, 12, 12), "triangle": Polygon([(7, 7.5), (13, 8), (9.5, 13)]),
+          "wall": affinity.rotate(box(5, 9.7, 15, 10.3), 20)}
 
 
 # --------------------------------------------------------------------------- the formulas
@@ -84,6 +140,136 @@ def test_the_u_trap_is_a_local_minimum_inside_the_cup(chapter_maps, kit):
 def test_the_chapter_maps_are_descended_with_the_default_factors(name, chapter_maps, kit):
     m = chapter_maps[name]
     assert_reached(apf(*m.args, radius=m.radius), m, kit)
+
+
+PILLAR_OPTIONS = {"step 0.07": {}, "step 0.02": {"step": 0.02}, "window 400": {"window": 400},
+                  "k_rep 0.1": {"k_rep": 0.1}, "k_rep 0.001": {"k_rep": 0.001}, "d0 3": {"d0": 3.0}}
+
+
+@pytest.mark.parametrize("options", PILLAR_OPTIONS.values(), ids=PILLAR_OPTIONS.keys())
+def test_a_square_pillar_approached_off_axis_is_passed(options, kit):
+    """The report: the fixed-length steps chattered against the face, stopped as "local minimum at (7.296, 11.91)"."""
+    options = {"step": 0.07, **options}
+    m = kit.Map("pillar", (box(8, 8, 12, 12),), (0, 0, 20, 20), (2, 9), (18, 12), 0.3)
+    result = apf(*m.args, radius=m.radius, **options)
+    assert_reached(result, m, kit, step=options["step"])
+
+
+def test_where_the_pillar_run_stopped_is_a_saddle_and_is_stepped_off(kit):
+    """The goal (18, 12) lies on the normal at the face's end (8, 12): the flow along the face converges to the
+    stationary point on y = 12, where U rises along the face and falls beyond the corner."""
+    square, radius, goal = box(8, 8, 12, 12), 0.3, (18.0, 12.0)
+    saddle = (8 - balance(10.0, radius), 12.0)
+    u = potential(saddle, [square], goal, radius)
+    for h in (1e-3, 0.05):
+        assert potential((saddle[0], 12 - h), [square], goal, radius) > u  # up along the face
+        assert potential((saddle[0] - h, 12), [square], goal, radius) > u  # and across it
+        assert potential((saddle[0] + h, 12), [square], goal, radius) > u
+        assert potential((saddle[0], 12 + h), [square], goal, radius) < u  # down beyond the corner
+    m = kit.Map("on-the-saddle", (square,), (0, 0, 20, 20), saddle, goal, radius)
+    assert_reached(apf(*m.args, radius=m.radius), m, kit)
+
+
+def test_started_on_a_minimum_in_front_of_a_face_it_stops_there():
+    square, radius, goal = box(8, 8, 12, 12), 0.3, (18.0, 10.0)
+    (minimum,) = minima_in_front(square, goal, radius)
+    u = potential(minimum, [square], goal, radius)
+    ring = [(minimum[0] + h * math.cos(a), minimum[1] + h * math.sin(a))
+            for h in (1e-3, 0.05) for a in np.linspace(0, 2 * math.pi, 32, endpoint=False)]
+    assert all(potential(q, [square], goal, radius) > u for q in ring)  # a strict minimum
+    result = apf([square], (0, 0, 20, 20), tuple(minimum), goal, radius=radius)
+    assert not result.found and result.steps <= DEFAULT_WINDOW + 1
+    assert math.dist(result.local_minimum, minimum) < 1e-3
+
+
+def ring_of_starts(polygon, offset_degrees, *, radius=7.0, phase=0.1):
+    """24 starts on a circle round the polygon's centroid, each goal opposite, turned by ``offset_degrees``."""
+    centre = np.array(polygon.centroid.coords[0])
+    for k in range(24):
+        angle = 2 * math.pi * k / 24 + phase
+        back = angle + math.pi + math.radians(offset_degrees)
+        yield (tuple(centre + radius * np.array([math.cos(angle), math.sin(angle)])),
+               tuple(centre + radius * np.array([math.cos(back), math.sin(back)])))
+
+
+def assert_reached_or_in_a_predicted_minimum(result, m, kit, counts):
+    """Where U has no minimum in front of the obstacle the goal is reached; where it has, the run may stop in it."""
+    minima = minima_in_front(m.obstacles[0], m.goal, m.radius)
+    if not minima:
+        assert_reached(result, m, kit)
+        counts["reached, no minimum"] += 1
+    elif result.found:
+        assert_reached(result, m, kit)
+        counts["reached past a minimum"] += 1
+    else:
+        kit.assert_collision_free(result.path, m.obstacles, m.radius, m.bounds)
+        assert np.hypot(*np.diff(result.path, axis=0).T).max() <= DEFAULT_STEP + 1e-12
+        assert result.reason.startswith("local minimum at"), result.reason
+        assert min(math.dist(result.local_minimum, q) for q in minima) < DEFAULT_STEP, (result.local_minimum, minima)
+        counts["stopped in a minimum"] += 1
+
+
+@pytest.mark.parametrize("offset", [10, 30])
+@pytest.mark.parametrize("shape", sorted(CONVEX))
+def test_a_convex_obstacle_from_24_off_axis_starts(shape, offset, kit):
+    """24 starts round each obstacle, goals opposite and turned by 10 or 30 degrees: every goal that leaves no minimum
+    in front of the obstacle is reached; the others are reached or stop in the predicted minimum."""
+    counts = {"reached, no minimum": 0, "reached past a minimum": 0, "stopped in a minimum": 0}
+    for k, (start, goal) in enumerate(ring_of_starts(CONVEX[shape], offset)):
+        m = kit.Map(f"{shape}-{k}", (CONVEX[shape],), (0, 0, 20, 20), start, goal, 0.3)
+        assert_reached_or_in_a_predicted_minimum(apf(*m.args, radius=m.radius), m, kit, counts)
+    assert counts["reached, no minimum"] >= 10, counts  # most goals leave no minimum
+
+
+@pytest.mark.parametrize("shape", sorted(CONVEX))
+def test_a_goal_on_the_normal_at_a_faces_end(shape, kit):
+    """The report's geometry for every face of each obstacle: the goal beyond the obstacle on the normal at one end
+    of a face (or 0.05 outside it), six starts in front of that face.  That face makes only a saddle; a goal behind
+    another face (the triangle's third side, the wall's far end) may make a minimum there, so a run either reaches
+    the goal or stops in a predicted minimum, never elsewhere (the fixed-length steps stopped at no minimum in 65
+    of these 256 runs)."""
+    polygon = CONVEX[shape]
+    counts = {"reached, no minimum": 0, "reached past a minimum": 0, "stopped in a minimum": 0}
+    for a, b, t, normal, length in faces(polygon):
+        for outside in (0.0, 0.05):
+            for end, sign in ((b, 1), (a, -1)):
+                behind = next(h for h in np.arange(0.5, 30, 0.25) if polygon.distance(Point(end - h * normal)) >= 1.5)
+                goal = end - behind * normal + sign * outside * t
+                for k in range(6):
+                    start = (a + b) / 2 + 5 * normal + (k - 2.5) * 0.25 * length * t
+                    if not all(0.5 < v < 19.5 for v in (*goal, *start)) or polygon.distance(Point(start)) < 0.5:
+                        continue
+                    m = kit.Map(f"{shape}-graze", (polygon,), (0, 0, 20, 20), tuple(start), tuple(goal), 0.3)
+                    assert_reached_or_in_a_predicted_minimum(apf(*m.args, radius=m.radius), m, kit, counts)
+    assert sum(counts.values()) >= 72, counts
+
+
+@pytest.mark.parametrize("shape", sorted(CONVEX))
+def test_the_exactly_symmetric_approach(shape, kit):
+    """Start, centroid and goal collinear (24 directions, the square's axes and diagonals among them): reached where U
+    has no minimum in front.  Head-on to a face (the square's axes) the robot meets the face in front of the goal's
+    foot, where the force along the face points to that foot, and stops in the face's minimum; head-on to the
+    square's vertex it meets a saddle, which the probes step off."""
+    counts = {"reached, no minimum": 0, "reached past a minimum": 0, "stopped in a minimum": 0}
+    for k, (start, goal) in enumerate(ring_of_starts(CONVEX[shape], 0, phase=0.0)):
+        m = kit.Map(f"{shape}-{k}", (CONVEX[shape],), (0, 0, 20, 20), start, goal, 0.3)
+        result = apf(*m.args, radius=m.radius)
+        assert_reached_or_in_a_predicted_minimum(result, m, kit, counts)
+        if shape == "square" and k % 6 == 0:
+            assert not result.found, k  # along an axis: the face's minimum
+        if shape == "square" and k % 6 == 3:
+            assert result.found, k  # along a diagonal: the vertex's saddle
+    assert counts["reached, no minimum"] >= 8, counts
+
+
+@pytest.mark.parametrize("name", ["chapter-map-1", "chapter-map-2", "u-trap"])
+def test_the_potential_never_rises_along_a_path(name, chapter_maps):
+    m = chapter_maps[name]
+    result = apf(*m.args, radius=m.radius)
+    u = np.array([potential(q, m.obstacles, m.goal, m.radius) for q in result.path])
+    rises = np.diff(u) > 1e-12 * u[:-1]  # beyond rounding (near a minimum the last steps lower U by ~1e-15)
+    assert not rises.any(), np.flatnonzero(rises)
+    assert u[-1] < u[0] - 1
 
 
 @pytest.mark.parametrize("seed", range(8))

@@ -25,19 +25,52 @@ Readings chosen where the chapter is vague:
 * **Bias.** Eqs. (12.18)-(12.19) add constants (-0.75 to F_x, +0.5 to F_y) "found by
   trial and error ... appropriate to specific cases"; ``bias=(0, 0)`` by default,
   ``bias=(-0.75, 0.5)`` reproduces them (a constant force, potential ``-bias·q``).
-* **Descent.** The chapter's "steepest descent": each step moves ``step`` along
-  ``F / |F|`` (eqs. 15-16 of the survey); with ``bias = 0`` only the ratio
-  ``K_rep / k_a`` shapes the path.  Within ``step`` of the goal the robot moves onto it
-  when that segment is free.  The chapter's grid of forces is used only for the
-  heat map (:func:`potential_field`); the descent evaluates the forces where the robot is.
-* **Collisions.** Each step's segment is checked exactly (distance ≥ radius); a
-  colliding step is halved up to ``max_halvings`` times, then the run stops as
-  "blocked at (x, y)".  The bounds are walls for this check but not repulsive (the
+* **Descent.** The chapter's "steepest descent" along ``F = -∇U``, with a backtracking
+  line search: each step moves a length ``h ≤ step`` along ``F / |F|``, the first of
+  ``h0, h0/2, h0/4, ...`` (``h0 = min(step, 2 × the last step)``, at most ``max_halvings``
+  halvings) that (i) lowers U by at least ``ARMIJO · h · |F|`` (Armijo's sufficient
+  decrease; U's slope along ``F / |F|`` is ``-|F|``), (ii) does not pass the minimum of U
+  along its line (the force at the new point still has a component ``≥ 0`` along ``F``),
+  and (iii) is collision-free.  So U decreases strictly along the path.  In open space
+  every step is the full ``step`` along ``F / |F|`` (the fixed normalised step of eqs.
+  15-16 of the survey); where the field is stiff, in front of a face where the
+  attraction and the repulsion nearly cancel across it, the steps shorten with the force
+  and the robot slides along the face and round its corner.  (A fixed-length step there
+  oscillates across the line where the normal components cancel, the small component
+  along the face is swamped, and a test on positions alone took the oscillation for a
+  local minimum in front of a convex pillar.)  Within ``step`` of the goal the robot
+  moves onto it when that segment is free.  The chapter's grid of forces is used only
+  for the heat map (:func:`potential_field`); the descent evaluates the field where the
+  robot is.
+* **Collisions.** Each step's segment is checked exactly (distance ≥ radius), and so is
+  each probe below.  The bounds are walls for this check but not repulsive (the
   chapter's potential has only obstacles).
-* **Local minimum.** Reported as "local minimum at (x, y)" when ``|F| < min_force`` or
-  when the last ``window`` positions all lie within ``stall_radius`` (default
-  ``2 · step``) of their centroid (the robot oscillates in place): (x, y) is that
-  centroid.  A long window keeps slow progress (zig-zags down a valley) from counting.
+* **Stuck, then a local minimum or a saddle.** The descent is stuck when no trial step
+  passes (i)-(iii) (or ``|F| < MIN_FORCE``), or when U fell by less than
+  ``stall_decrease`` (default ``½ · k_a · step²``, the attraction's rise one step from its
+  minimum) over the last ``window`` steps.  Stuck is not yet a minimum: the ``PROBES``
+  points at distance ``step`` around the robot are tried, and when one has a lower U and
+  a free segment the robot moves to the lowest of them (one step of length ``step``) and
+  the descent goes on, its window restarted.  That is a saddle: for instance a goal on
+  the normal at the end of a face, where the robot slides along the face and the flow
+  converges to the stationary point on the corner's normal line (a saddle of U: lower
+  beyond the corner), or a head-on approach to a vertex.  Otherwise the run stops with
+  "local minimum at (x, y)", (x, y) the robot's position: a minimum of U at the
+  resolution ``step``.  U only decreases, so this cannot cycle.  When every trial along
+  the force collided (the robot pressed against the bounds, or ``K_rep = 0``) and no
+  probe is lower, the reason is "blocked at (x, y)".
+* **Minima of convex obstacles.** Not every stop in front of a convex obstacle is a
+  numerical artefact.  At a stationary point (``bias = 0``) the goal lies on the line
+  through the robot and its nearest obstacle point, beyond the obstacle.  With the goal
+  *behind a flat face* (its foot on the face, between the face's ends), the point on
+  that foot's normal where the repulsion balances the attraction is a strict local
+  minimum of (12.6) + (12.9): the distance to the face is constant along it, so U
+  curves up along the face (the chapter's potential is not a navigation function).
+  Facing a vertex, moving round the vertex keeps the distance to it and shortens the
+  distance to the goal, so U falls: a saddle, which the probes step off.  So a goal
+  whose foot falls outside every face it lies behind leaves a single convex obstacle no
+  minimum but the goal (the bounds aside).  The U-trap's cup is the classic non-convex
+  minimum.
 * ``max_steps`` caps a run ("step cap reached").
 
 >>> from shapely.geometry import box
@@ -64,9 +97,13 @@ DEFAULT_N = 2
 #: Default step of the descent (world units) and cap on steps.
 DEFAULT_STEP = 0.05
 DEFAULT_MAX_STEPS = 20_000
-#: Positions of the stall window; halvings of a colliding step before "blocked".
+#: Steps of the stall window; halvings of the line search's trial step before giving up on a step.
 DEFAULT_WINDOW = 100
-DEFAULT_MAX_HALVINGS = 6
+DEFAULT_MAX_HALVINGS = 30
+#: Sufficient-decrease factor of the Armijo line search: a step of length h along F/|F| must lower U by ARMIJO·h·|F|.
+ARMIJO = 1e-4
+#: Points on the circle of radius ``step`` probed when the descent is stuck (a minimum has none lower).
+PROBES = 32
 #: A force weaker than this is a (numerically exact) stationary point.
 MIN_FORCE = 1e-12
 
@@ -120,7 +157,7 @@ class PotentialGrid:
 def apf(obstacles, bounds, start, goal, *, radius: float = 0.0, k_a: float = DEFAULT_K_A,
         k_rep: float = DEFAULT_K_REP, d0: float = DEFAULT_D0, n: float = DEFAULT_N,
         bias: tuple[float, float] = (0.0, 0.0), step: float = DEFAULT_STEP, max_steps: int = DEFAULT_MAX_STEPS,
-        window: int = DEFAULT_WINDOW, stall_radius: float | None = None,
+        window: int = DEFAULT_WINDOW, stall_decrease: float | None = None,
         max_halvings: int = DEFAULT_MAX_HALVINGS) -> ApfResult:
     """Descend the potential field from ``start`` to ``goal`` (see the module docstring).
 
@@ -129,11 +166,11 @@ def apf(obstacles, bounds, start, goal, *, radius: float = 0.0, k_a: float = DEF
     """
     ws = Workspace(tuple(obstacles), tuple(bounds), radius)
     return descend(ws, start, goal, FieldFactors(k_a, k_rep, d0, n, tuple(bias)), step=step, max_steps=max_steps,
-                   window=window, stall_radius=stall_radius, max_halvings=max_halvings)
+                   window=window, stall_decrease=stall_decrease, max_halvings=max_halvings)
 
 
 def descend(ws: Workspace, start, goal, factors: FieldFactors, *, step: float = DEFAULT_STEP,
-            max_steps: int = DEFAULT_MAX_STEPS, window: int = DEFAULT_WINDOW, stall_radius: float | None = None,
+            max_steps: int = DEFAULT_MAX_STEPS, window: int = DEFAULT_WINDOW, stall_decrease: float | None = None,
             max_halvings: int = DEFAULT_MAX_HALVINGS, verify: bool = True) -> ApfResult:
     """:func:`apf` on a prepared :class:`Workspace` (what the PSO tuner calls many times).
 
@@ -142,14 +179,16 @@ def descend(ws: Workspace, start, goal, factors: FieldFactors, *, step: float = 
     """
     start = np.asarray(start, dtype=np.float64)[:2]
     goal = np.asarray(goal, dtype=np.float64)[:2]
-    if not (step > 0 and window >= 2 and max_steps >= 1):
-        raise ValueError("need step > 0, window >= 2 and max_steps >= 1")
+    if not (step > 0 and window >= 2 and max_steps >= 1 and max_halvings >= 0):
+        raise ValueError("need step > 0, window >= 2, max_steps >= 1 and max_halvings >= 0")
+    if stall_decrease is not None and not stall_decrease >= 0:
+        raise ValueError(f"need stall_decrease >= 0, got {stall_decrease}")
     for name, point in (("start", start), ("goal", goal)):
         if not ws.point_free(point):
             raise ValueError(f"the {name} {tuple(point)} is in collision (radius {ws.radius:g})")
-    stall = 2 * step if stall_radius is None else float(stall_radius)
+    decrease = 0.5 * factors.k_a * step**2 if stall_decrease is None else float(stall_decrease)
     path, count, status, where = _descend(start, goal, *ws.kernel_args, factors.array(), float(step), int(max_steps),
-                                          int(window), stall, int(max_halvings))
+                                          int(window), decrease, int(max_halvings), PROBES)
     path = path[:count].copy()
     at = f"({where[0]:.4g}, {where[1]:.4g})"
     reason = {_REACHED: "reached the goal", _FLAT: f"local minimum at {at}", _STALLED: f"local minimum at {at}",
@@ -221,8 +260,31 @@ def _field(px, py, gx, gy, vertices, offsets, radius, factors, want_potential):
 
 
 @njit(cache=True)
-def _descend(start, goal, vertices, offsets, boxes, radius, bounds, factors, step, max_steps, window, stall, halvings):
+def _probe(px, py, u, gx, gy, vertices, offsets, boxes, radius, bounds, factors, step, probes):
+    """The lowest of ``probes`` points at distance ``step`` around p with U below U(p) and a free segment from p.
+
+    Returns ``(found, qx, qy, fx, fy, U)`` (the force and potential at that point).
+    """
+    best = u - 1e-12 * max(1.0, abs(u))
+    found = False
+    bx, by, bfx, bfy, bu = px, py, 0.0, 0.0, u
+    for k in range(probes):
+        angle = 2.0 * math.pi * k / probes
+        qx = px + step * math.cos(angle)
+        qy = py + step * math.sin(angle)
+        fx, fy, potential = _field(qx, qy, gx, gy, vertices, offsets, radius, factors, True)
+        if potential < best and segment_clearance(px, py, qx, qy, vertices, offsets, boxes, radius, bounds) >= -1e-9:
+            found = True
+            best = potential
+            bx, by, bfx, bfy, bu = qx, qy, fx, fy, potential
+    return found, bx, by, bfx, bfy, bu
+
+
+@njit(cache=True)
+def _descend(start, goal, vertices, offsets, boxes, radius, bounds, factors, step, max_steps, window, decrease,
+             halvings, probes):
     path = np.empty((max_steps + 2, 2))
+    potentials = np.empty(max_steps + 2)
     path[0, 0] = start[0]
     path[0, 1] = start[1]
     count = 1
@@ -230,51 +292,57 @@ def _descend(start, goal, vertices, offsets, boxes, radius, bounds, factors, ste
     px, py = start[0], start[1]
     gx, gy = goal[0], goal[1]
     tolerance = -1e-9
+    fx, fy, u = _field(px, py, gx, gy, vertices, offsets, radius, factors, True)
+    potentials[0] = u
+    qx, qy, qfx, qfy, qu = px, py, fx, fy, u
+    status = _FLAT
+    length = step  # the last accepted step's length: the next line search starts at twice it (capped at step)
+    since = 0  # the stall window counts from here (the start, or the last probe step)
     for _ in range(max_steps):
         if math.hypot(px - gx, py - gy) <= step:
             if segment_clearance(px, py, gx, gy, vertices, offsets, boxes, radius, bounds) >= tolerance:
                 path[count, 0] = gx
                 path[count, 1] = gy
                 return path, count + 1, _REACHED, where
-        fx, fy, _ = _field(px, py, gx, gy, vertices, offsets, radius, factors, False)
-        norm = math.hypot(fx, fy)
-        if norm < MIN_FORCE:
-            where[0] = px
-            where[1] = py
-            return path, count, _FLAT, where
-        h = step
         moved = False
-        qx, qy = px, py
-        for _ in range(halvings + 1):
-            qx = px + h * fx / norm
-            qy = py + h * fy / norm
-            if segment_clearance(px, py, qx, qy, vertices, offsets, boxes, radius, bounds) >= tolerance:
-                moved = True
-                break
-            h *= 0.5
+        if count - 1 - since >= window and potentials[count - 1 - window] - u < decrease:
+            status = _STALLED  # too little descent over the window
+        else:
+            norm = math.hypot(fx, fy)
+            collided = norm >= MIN_FORCE  # every trial along the force collided
+            if norm >= MIN_FORCE:
+                h = min(step, 2.0 * length)
+                for _ in range(halvings + 1):
+                    qx = px + h * fx / norm
+                    qy = py + h * fy / norm
+                    qfx, qfy, qu = _field(qx, qy, gx, gy, vertices, offsets, radius, factors, True)
+                    # sufficient decrease (Armijo), and not past the minimum of U along the line (no chatter)
+                    if qu <= u - ARMIJO * h * norm and qfx * fx + qfy * fy >= 0.0:
+                        if segment_clearance(px, py, qx, qy, vertices, offsets, boxes, radius, bounds) >= tolerance:
+                            moved = True
+                            break
+                    elif qu < np.inf:
+                        collided = False
+                    h *= 0.5
+            if moved:
+                length = h
+            else:
+                status = _BLOCKED if collided else _FLAT
         if not moved:
-            where[0] = px
-            where[1] = py
-            return path, count, _BLOCKED, where
-        px, py = qx, qy
+            # stuck: a local minimum only if no point a step away is lower (else a saddle: step off it)
+            found, qx, qy, qfx, qfy, qu = _probe(px, py, u, gx, gy, vertices, offsets, boxes, radius, bounds,
+                                                 factors, step, probes)
+            if not found:
+                where[0] = px
+                where[1] = py
+                return path, count, status, where
+            since = count
+            length = step
+        px, py, fx, fy, u = qx, qy, qfx, qfy, qu
         path[count, 0] = px
         path[count, 1] = py
+        potentials[count] = u
         count += 1
-        if count >= window:
-            cx = 0.0
-            cy = 0.0
-            for i in range(count - window, count):
-                cx += path[i, 0]
-                cy += path[i, 1]
-            cx /= window
-            cy /= window
-            spread = 0.0
-            for i in range(count - window, count):
-                spread = max(spread, math.hypot(path[i, 0] - cx, path[i, 1] - cy))
-            if spread < stall:
-                where[0] = cx
-                where[1] = cy
-                return path, count, _STALLED, where
     return path, count, _CAPPED, where
 
 
