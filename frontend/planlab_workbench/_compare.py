@@ -1,4 +1,5 @@
-"""What the Compare tab shows of a plan: the metrics table, the latency strip, the bar chart.
+"""What the Compare tab shows of a plan: the metrics table, the latency strip, the bar chart; of a benchmark: the
+paper's tables and box plots.
 
 Pure functions from the API's answers (the job, its result document, the client's wall
 clock) to markdown and plotly figures; the session puts them on the page.
@@ -121,4 +122,33 @@ def metrics_chart(results: Sequence[dict], colours: dict[str, tuple]) -> go.Figu
             marker_color=[rgb(colours.get(entry["planner"], (100, 100, 100))) for entry in results],
             showlegend=False), row=1, col=column)
     figure.update_layout(margin=dict(l=20, r=10, t=30, b=20), height=260)
+    return figure
+
+
+def benchmark_tables(report: dict) -> str:
+    """The paper's Tables 1 and 2 (reconfigurations and time per planner) as markdown."""
+    parts = []
+    for key, title in (("reconfigurations", "Table 1 — reconfigurations"), ("time_ms", "Table 2 — time (ms)")):
+        table = (report.get("tables") or {}).get(key) or {}
+        if not table:
+            continue
+        lines = [f"**{title}**", "", "| planner | mean | max | min | std |", "|---|---|---|---|---|"]
+        for planner, stats in table.items():
+            lines.append(f"| {planner} | " + " | ".join(format_value(stats.get(s)) for s in ("mean", "max", "min", "std")) + " |")
+        parts.append("\n".join(lines))
+    return "\n\n".join(parts) or "The benchmark returned no tables."
+
+
+def benchmark_boxes(report: dict, colours: dict[str, tuple]) -> go.Figure:
+    rows = report.get("rows") or []
+    figure = make_subplots(rows=1, cols=2, subplot_titles=["reconfigurations", "time (ms)"])
+    planners = list(dict.fromkeys(row["planner"] for row in rows))
+    for planner in planners:
+        mine = [row for row in rows if row["planner"] == planner and row.get("found", True)]
+        colour = f"rgb{tuple(colours.get(planner, (100, 100, 100)))}"
+        figure.add_trace(go.Box(y=[row.get("reconfigurations") for row in mine], name=planner, marker_color=colour,
+                                showlegend=False), row=1, col=1)
+        figure.add_trace(go.Box(y=[row.get("time_ms") for row in mine], name=planner, marker_color=colour,
+                                showlegend=False), row=1, col=2)
+    figure.update_layout(margin=dict(l=20, r=10, t=30, b=20), height=300)
     return figure

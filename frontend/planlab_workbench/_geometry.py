@@ -226,3 +226,13 @@ def thumbnail(environment: dict, size: int = 96) -> np.ndarray:
             cx, cy = pixel(environment[key])
             draw.ellipse([cx - 3, cy - 3, cx + 3, cy + 3], fill=colour)
     return np.asarray(image)
+
+
+def default_resolution(width: float, height: float) -> float:
+    """About 100 cells along the longer side, rounded to a 1-2-5 step."""
+    raw = max(width, height) / 100.0
+    exponent = math.floor(math.log10(raw))
+    for factor in (1, 2, 5, 10):
+        if raw <= factor * 10 ** exponent:
+            return float(factor * 10 ** exponent)
+    return raw
