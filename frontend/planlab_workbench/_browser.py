@@ -34,7 +34,9 @@ def requested_env_id(client: viser.ClientHandle, timeout: float = URL_ANSWER_TIM
     """The ``?env=<id>`` of the page's URL, read through the browser's localStorage (None without one).
 
     The key is the tab's own: the tabs of one browser share its localStorage, and two tabs opening at
-    once must not read each other's URL."""
+    once must not read each other's URL. The script writes the key under the ``viser-user:`` prefix that
+    :attr:`viser.ClientHandle.local_storage` reads with ``get_item`` (a prefix viser calls an implementation
+    detail): the answer comes back through the public call."""
     key = f"planlab-env-{client.client_id}"
     run_javascript(client, f"localStorage.setItem('viser-user:{key}', "
                            "new URLSearchParams(window.location.search).get('env') || '');")

@@ -71,7 +71,7 @@ class SceneView:
         self.scene.add_grid("/map/ground", width=width, height=height, position=((x0 + x1) / 2, (y0 + y1) / 2, 0.0),
                             plane="xy", cell_size=float(cell), section_size=float(cell * 5))
         self.segments("/map/bounds", [geo.ring_segments([[x0, y0], [x1, y0], [x1, y1], [x0, y1]], geo.Z_OUTLINE)],
-                       (40, 40, 40), 2.0)
+                      (40, 40, 40), 2.0)
         obstacles = [o for o in environment.get("obstacles", []) if len(o.get("polygon", [])) >= 3]
         meshes = []
         for obstacle in obstacles:
@@ -105,7 +105,7 @@ class SceneView:
                 continue
             x, y, theta = (list(pose) + [0.0])[:3]
             self.segments(f"/map/{key}/outline", [geo.ring_segments(geo.place(outline, x, y, theta), geo.Z_OUTLINE)],
-                           colour, 2.5)
+                          colour, 2.5)
             self.scene.add_point_cloud(f"/map/{key}/point", np.array([[x, y, geo.Z_OUTLINE]]), colour,
                                        point_size=self._marker_size(), point_shape="circle", point_shading="flat")
             self._handles[f"/map/{key}/label"] = self.scene.add_label(
