@@ -54,10 +54,10 @@ from typing import Callable, Literal
 import numpy as np
 import shapely
 
-from .cspace_kernels import build_cspace_layers, close_edges
+from .cspace_kernels import build_cspace_layers, build_cspace_layers_parallel, close_edges
 from .lattice import VOXEL
 from .environment import Environment
-from .geometry import DISC_SIDES, convex_pieces, disc_polygon, footprint_pieces, footprint_radius, obstacle_geometry
+from .geometry import DISC_SIDES, clean_ring, convex_pieces, disc_polygon, footprint_pieces, footprint_radius, obstacle_geometry
 from .grid import Grid
 
 CSpaceMode = Literal["exact", "paper"]
@@ -126,6 +126,112 @@ def obstacle_pieces(env: Environment) -> list[np.ndarray]:
     return pieces
 
 
+def _convex_at(ring: list, prev: int, here: int, nxt: int, tolerance: float) -> bool:
+    (ax, ay), (bx, by), (cx, cy) = ring[prev], ring[here], ring[nxt]
+    return (bx - ax) * (cy - by) - (by - ay) * (cx - bx) >= -tolerance
+
+
+def _ccw_list(points) -> list:
+    """:func:`~planlab.core.geometry.ccw` as a list of pairs (the same cleaning, the same signed area test)."""
+    ring = clean_ring(points)
+    if len(ring) >= 3:
+        xs = [p[0] for p in ring]
+        ys = [p[1] for p in ring]
+        area = float(np.dot(xs, ys[1:] + ys[:1]) - np.dot(xs[1:] + xs[:1], ys))
+        if area < 0:
+            ring = ring[::-1]
+    return ring
+
+
+def _ring_convex(ring: list, tolerance: float) -> bool:
+    """:func:`~planlab.core.geometry.is_convex` on a list of pairs, without numpy's per-call cost."""
+    n = len(ring)
+    return all(_convex_at(ring, v - 2, v - 1, v, tolerance) for v in range(n))
+
+
+def _merged_triangles(ring: list, tolerance: float, triangles: list[list[int]]) -> list[list[int]]:
+    """Hertel–Mehlhorn on index triangles: remove a diagonal while both its ends stay convex.
+
+    Pieces are CCW cycles of ring indices; a diagonal ``(u, v)`` of piece A is ``(v, u)``
+    of piece B.  Removing it joins A's cycle from v to u with B's from u to v; only the
+    angles at u and v change, so only they are tested.
+    """
+    pieces: dict[int, list[int]] = {t: list(tri) for t, tri in enumerate(triangles)}
+    owner: dict[tuple[int, int], int] = {}
+    for t, cycle in pieces.items():
+        for a, b in zip(cycle, cycle[1:] + cycle[:1]):
+            owner[(a, b)] = t
+    changed = True
+    while changed:
+        changed = False
+        for (u, v), a_id in list(owner.items()):
+            b_id = owner.get((v, u))
+            if b_id is None or b_id == a_id or owner.get((u, v)) != a_id:
+                continue
+            a, b = pieces[a_id], pieces[b_id]
+            ia, ib = a.index(u), b.index(v)
+            # A from v round to u, then B's vertices strictly between u and v
+            a_path = a[ia + 1:] + a[:ia + 1]  # starts at v, ends at u
+            b_path = b[ib + 1:] + b[:ib + 1]  # starts at u, ends at v
+            merged = a_path + b_path[1:-1]
+            n = len(merged)
+            iu, iv = n - len(b_path) + 1, 0  # position of u is len(a_path) - 1
+            iu = len(a_path) - 1
+            if not (_convex_at(ring, merged[iu - 1], merged[iu], merged[(iu + 1) % n], tolerance)
+                    and _convex_at(ring, merged[iv - 1], merged[iv], merged[(iv + 1) % n], tolerance)):
+                continue
+            for x, y in zip(b, b[1:] + b[:1]):
+                del owner[(x, y)]
+            for x, y in zip(a, a[1:] + a[:1]):
+                del owner[(x, y)]
+            del pieces[b_id]
+            pieces[a_id] = merged
+            for x, y in zip(merged, merged[1:] + merged[:1]):
+                owner[(x, y)] = a_id
+            changed = True
+    return list(pieces.values())
+
+
+def obstacle_pieces_fast(env: Environment) -> list[np.ndarray]:
+    """Convex pieces of every obstacle, in file order, a union equal to each obstacle.
+
+    The same split as :func:`obstacle_pieces` (convex obstacles kept whole, others a
+    constrained Delaunay triangulation merged while convex: Hertel–Mehlhorn), but the
+    triangulations are made in one vectorised shapely call and merged on vertex indices
+    instead of with shapely unions: thousands of small polygons of a traced map split
+    in milliseconds.  The pieces may differ from :func:`obstacle_pieces`' (the merge
+    order differs); their union, which is all the C-space depends on, does not.
+    """
+    lists = [_ccw_list(o.polygon) for o in env.obstacles]
+    rings = [np.asarray(ring, dtype=np.float64).reshape(-1, 2) for ring in lists]
+    tolerances = [1e-12 * max(float(np.abs(ring).max()), 1.0) ** 2 if len(ring) else 0.0 for ring in rings]
+    out: list[list[np.ndarray]] = [[ring] for ring in rings]
+    concave = [k for k, ring in enumerate(lists) if len(ring) >= 3 and not _ring_convex(ring, tolerances[k])]
+    if concave:
+        triangulations = shapely.constrained_delaunay_triangles(np.array([shapely.Polygon(rings[k]) for k in concave], dtype=object))
+        for k, triangulation in zip(concave, triangulations):
+            ring = rings[k]
+            index = {(float(x), float(y)): v for v, (x, y) in enumerate(ring.tolist())}
+            triangles = []
+            for tri in shapely.get_parts(triangulation):
+                coords = shapely.get_coordinates(tri)[:3]
+                try:
+                    ids = [index[(float(x), float(y))] for x, y in coords.tolist()]
+                except KeyError:  # a vertex the triangulation made up: not an index split
+                    triangles = None
+                    break
+                area2 = ((ring[ids[1], 0] - ring[ids[0], 0]) * (ring[ids[2], 1] - ring[ids[0], 1])
+                         - (ring[ids[1], 1] - ring[ids[0], 1]) * (ring[ids[2], 0] - ring[ids[0], 0]))
+                if area2 == 0:
+                    continue
+                triangles.append(ids if area2 > 0 else ids[::-1])
+            if triangles is None:
+                out[k] = convex_pieces(env.obstacles[k].polygon)
+                continue
+            out[k] = [np.ascontiguousarray(ring[cycle]) for cycle in _merged_triangles(lists[k], tolerances[k], triangles)]
+    return [piece for pieces in out for piece in pieces]
+
+
 def rotation_allowance(env: Environment, theta_steps: int) -> float:
     """δ = 2·r_max·sin(Δθ/4): farthest a footprint point strays from its mid-step position."""
     if theta_steps <= 1:
@@ -140,6 +246,8 @@ def build(
     *,
     stats: bool = False,
     progress: Callable[[float, str], None] | None = None,
+    parallel: bool = True,
+    merge: bool = True,
 ) -> CSpace:
     """Build the C-space of ``env`` on ``grid``.
 
@@ -147,11 +255,17 @@ def build(
     C-obstacle piece's bounding box (decided by the bounding boxes alone) and the
     scanline rows intersected.  With ``progress`` the layers are built in about ten
     chunks and ``progress(fraction, message)`` is called after each (it may raise to stop).
+
+    ``parallel`` (default) spreads the θ-layers over numba's threads and skips, per
+    layer, the pieces whose grown bounding box misses the grid; ``merge`` (default)
+    decomposes the obstacles with the faster :func:`obstacle_pieces_fast`.  Both give
+    the same bits as ``parallel=False, merge=False`` (the original serial path, kept as
+    the reference of ``tests/core/test_cspace_scaling.py``).
     """
     if mode not in ("exact", "paper"):
         raise ValueError(f"unknown C-space mode {mode!r}")
     started = time.perf_counter()
-    obs_pts, obs_off = _packed(obstacle_pieces(env))
+    obs_pts, obs_off = _packed(obstacle_pieces_fast(env) if merge else obstacle_pieces(env))
     fp_pts, fp_off = _packed(footprint_pieces(env.robot))
     margin = env.robot.margin
     disc = disc_polygon(margin, DISC_SIDES)
@@ -162,8 +276,12 @@ def build(
     rows = in_bbox = 0
     for k0 in range(0, grid.nt, chunk):
         k1 = min(k0 + chunk, grid.nt)
-        r, b = build_cspace_layers(bits, obs_pts, obs_off, fp_pts, fp_off, disc, disc_rot, bounds,
-                                           grid.resolution, k0, k1, mode == "exact", stats)
+        if parallel:
+            r, b = build_cspace_layers_parallel(bits, obs_pts, obs_off, fp_pts, fp_off, disc, disc_rot, bounds,
+                                                grid.resolution, k0, k1, mode == "exact", stats, True)
+        else:
+            r, b = build_cspace_layers(bits, obs_pts, obs_off, fp_pts, fp_off, disc, disc_rot, bounds,
+                                       grid.resolution, k0, k1, mode == "exact", stats)
         rows, in_bbox = rows + r, in_bbox + b
         if progress is not None:
             progress(k1 / grid.nt, f"built θ-layers {k1}/{grid.nt}")

@@ -9,7 +9,7 @@ marks every edge that touches a blocked voxel or leaves the grid.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 from .lattice import EDGE_T, EDGE_X, EDGE_Y, VOXEL
 
@@ -176,6 +176,63 @@ def raster_convex(poly, sx0, sy0, res, nx, ny, out, bit):
 
 
 @njit(cache=True)
+def raster_convex_edges(poly, sx0, sy0, res, nx, ny, out, bit, xl, xr):
+    """:func:`raster_convex` walking each edge over its own rows: O(edges + rows), not O(edges x rows).
+
+    Every row's interval is the min/max of the very values :func:`raster_convex`
+    computes (the same test of the row against each edge, the same expression for the
+    crossing), so it sets the same bits and returns the same count.  ``xl``, ``xr``:
+    scratch of at least ``ny`` floats.
+    """
+    m = poly.shape[0]
+    ymin = poly[0, 1]
+    ymax = poly[0, 1]
+    for v in range(m):
+        ymin = min(ymin, poly[v, 1])
+        ymax = max(ymax, poly[v, 1])
+    eps = 1e-9 * (res + abs(ymin) + abs(ymax))
+    j0, j1 = _sample_range(ymin, ymax, sy0, res, ny)
+    if j1 < j0:
+        return 0
+    inv_res = 1.0 / res
+    for j in range(j0, j1 + 1):
+        xl[j] = np.inf
+        xr[j] = -np.inf
+    for v in range(m):
+        ax = poly[v, 0]
+        ay = poly[v, 1]
+        w = v + 1 if v + 1 < m else 0
+        bx = poly[w, 0]
+        by = poly[w, 1]
+        lo = min(ay, by) - eps
+        hi = max(ay, by) + eps
+        # candidate rows, two wider each side (int() truncates, floor(x) >= int(x) - 1); the exact test decides
+        e0 = max(int((lo - sy0) * inv_res) - 2, j0)
+        e1 = min(int((hi - sy0) * inv_res) + 2, j1)
+        flat = abs(by - ay) <= eps
+        for j in range(e0, e1 + 1):
+            y = sy0 + j * res
+            if lo <= y <= hi:
+                if flat:
+                    xl[j] = min(xl[j], ax, bx)
+                    xr[j] = max(xr[j], ax, bx)
+                else:
+                    t = min(max((y - ay) / (by - ay), 0.0), 1.0)
+                    x = ax + t * (bx - ax)
+                    xl[j] = min(xl[j], x)
+                    xr[j] = max(xr[j], x)
+    rows = 0
+    for j in range(j0, j1 + 1):
+        if xl[j] > xr[j]:
+            continue
+        rows += 1
+        i0, i1 = _sample_range(xl[j], xr[j], sx0, res, nx)
+        for i in range(i0, i1 + 1):
+            out[j, i] |= bit
+    return rows
+
+
+@njit(cache=True)
 def _mark_bbox(poly, sx0, sy0, res, nx, ny, mask):
     xmin = poly[:, 0].min()
     xmax = poly[:, 0].max()
@@ -294,6 +351,164 @@ def build_cspace_layers(bits, obs_pts, obs_off, fp_pts, fp_off, disc, disc_rot, 
                         in_bbox += 1
                         mask[j, i] = False
     return rows, in_bbox
+
+
+@njit(cache=True)
+def minkowski_merge_into(a, b, out):
+    """:func:`minkowski_merge` written into the scratch ``out`` (at least ``n + m`` rows); returns the vertex count.
+
+    The same arithmetic in the same order as :func:`minkowski_merge`, so the same
+    vertices bit for bit, without allocating (the parallel build calls it ~10^6 times).
+    """
+    n = a.shape[0]
+    m = b.shape[0]
+    if n == 1 or m == 1:
+        if n == 1:
+            for v in range(m):
+                out[v, 0] = b[v, 0] + a[0, 0]
+                out[v, 1] = b[v, 1] + a[0, 1]
+            return m
+        for v in range(n):
+            out[v, 0] = a[v, 0] + b[0, 0]
+            out[v, 1] = a[v, 1] + b[0, 1]
+        return n
+    pa = _lowest(a)
+    pb = _lowest(b)
+    i = 0
+    j = 0
+    k = 0
+    while (i < n or j < m) and k < n + m:
+        out[k, 0] = a[pa, 0] + b[pb, 0]
+        out[k, 1] = a[pa, 1] + b[pb, 1]
+        k += 1
+        na = pa + 1 if pa + 1 < n else 0
+        nb = pb + 1 if pb + 1 < m else 0
+        cross = (a[na, 0] - a[pa, 0]) * (b[nb, 1] - b[pb, 1]) - (a[na, 1] - a[pa, 1]) * (b[nb, 0] - b[pb, 0])
+        if j >= m or (i < n and cross > 0):
+            i += 1
+            pa = na
+        elif i >= n or cross < 0:
+            j += 1
+            pb = nb
+        else:
+            i += 1
+            j += 1
+            pa = na
+            pb = nb
+    return k
+
+
+@njit(cache=True)
+def piece_boxes(pts, off):
+    """``(xmin, ymin, xmax, ymax)`` of every packed convex piece."""
+    n = off.shape[0] - 1
+    out = np.empty((n, 4))
+    for o in range(n):
+        a = off[o]
+        b = off[o + 1]
+        out[o, 0] = pts[a:b, 0].min()
+        out[o, 1] = pts[a:b, 1].min()
+        out[o, 2] = pts[a:b, 0].max()
+        out[o, 3] = pts[a:b, 1].max()
+    return out
+
+
+@njit(cache=True)
+def _build_layer(bits, k, obs_pts, obs_off, boxes, fp_pts, fp_off, disc, disc_rot, bounds, res, exact, stats, cull):
+    """One θ-layer of :func:`build_cspace_layers`, with private scratch; returns ``(rows, in_bbox)``.
+
+    The same polygons, rasterised in the same order, as the serial kernel (so the same
+    bits); with ``cull`` a piece is skipped when its grown bounding box lies a whole cell
+    or more beyond the sample rows (or, without ``stats``, the sample columns): such a
+    piece sets no bit and intersects no row.
+    """
+    nt, ny, nx = bits.shape
+    x0 = bounds[0]
+    y0 = bounds[1]
+    h = 0.5 * res
+    point = np.zeros((1, 2))
+    seg_x = np.array([[-h, 0.0], [h, 0.0]])
+    seg_y = np.array([[0.0, -h], [0.0, h]])
+    n_obs = obs_off.shape[0] - 1
+    n_fp = fp_off.shape[0] - 1
+    longest = 1
+    for o in range(n_obs):
+        longest = max(longest, obs_off[o + 1] - obs_off[o])
+    rows = 0
+    in_bbox = 0
+    mask = np.zeros((ny if stats else 1, nx if stats else 1), dtype=np.bool_)
+    xl = np.empty(ny)
+    xr = np.empty(ny)
+    step = 2.0 * np.pi / nt
+    layer = bits[k]
+    c = np.cos(k * step)
+    s = np.sin(k * step)
+    cm = np.cos((k + 0.5) * step)
+    sm = np.sin((k + 0.5) * step)
+    kinds = 4 if exact else 1
+    for kind in range(kinds):
+        if kind == 0:
+            cc, ss, dd, seg, sx, sy, bit = c, s, disc, point, 0.0, 0.0, VOXEL
+        elif kind == 1:
+            cc, ss, dd, seg, sx, sy, bit = c, s, disc, seg_x, h, 0.0, EDGE_X
+        elif kind == 2:
+            cc, ss, dd, seg, sx, sy, bit = c, s, disc, seg_y, 0.0, h, EDGE_Y
+        else:
+            cc, ss, dd, seg, sx, sy, bit = cm, sm, disc_rot, point, 0.0, 0.0, EDGE_T
+        if kind == 3 and nt == 1:
+            break
+        sx0 = x0 + h + sx
+        sy0 = y0 + h + sy
+        for f in range(n_fp):
+            term = _footprint_term(fp_pts, fp_off, f, cc, ss, dd, seg)
+            scratch = np.empty((longest + term.shape[0], 2))
+            txmin = term[:, 0].min()
+            txmax = term[:, 0].max()
+            tymin = term[:, 1].min()
+            tymax = term[:, 1].max()
+            for o in range(n_obs):
+                if cull:
+                    if boxes[o, 3] + tymax < sy0 - res or boxes[o, 1] + tymin > sy0 + ny * res:
+                        continue
+                    if not stats and (boxes[o, 2] + txmax < sx0 - res or boxes[o, 0] + txmin > sx0 + nx * res):
+                        continue
+                npts = minkowski_merge_into(obs_pts[obs_off[o] : obs_off[o + 1]], term, scratch)
+                grown = scratch[:npts]
+                rows += raster_convex_edges(grown, sx0, sy0, res, nx, ny, layer, bit, xl, xr)
+                if stats and kind == 0:
+                    _mark_bbox(grown, x0 + h, y0 + h, res, nx, ny, mask)
+    lo_x, hi_x, lo_y, hi_y = _allowed_range(fp_pts, fp_off, c, s, disc, bounds)
+    _mark_outside(lo_x, hi_x, lo_y, hi_y, x0, y0, res, nx, ny, layer, VOXEL)
+    if exact and nt > 1:
+        lo_x, hi_x, lo_y, hi_y = _allowed_range(fp_pts, fp_off, cm, sm, disc_rot, bounds)
+        _mark_outside(lo_x, hi_x, lo_y, hi_y, x0, y0, res, nx, ny, layer, EDGE_T)
+    if stats:
+        for j in range(ny):
+            for i in range(nx):
+                if mask[j, i]:
+                    in_bbox += 1
+    return rows, in_bbox
+
+
+@njit(cache=True, parallel=True)
+def build_cspace_layers_parallel(bits, obs_pts, obs_off, fp_pts, fp_off, disc, disc_rot, bounds, res, k0, k1, exact,
+                                 stats, cull):
+    """:func:`build_cspace_layers` with the layers spread over threads (numba ``prange``).
+
+    Layers are independent: each thread writes only ``bits[k]`` of its own layers and
+    keeps its own scratch and bounding-box mask, so the bits are those of the serial
+    kernel, whatever the thread count.
+    """
+    count = k1 - k0
+    rows = np.zeros(max(count, 0), dtype=np.int64)
+    in_bbox = np.zeros(max(count, 0), dtype=np.int64)
+    boxes = piece_boxes(obs_pts, obs_off)
+    for idx in prange(count):
+        r, b = _build_layer(bits, k0 + idx, obs_pts, obs_off, boxes, fp_pts, fp_off, disc, disc_rot, bounds, res,
+                            exact, stats, cull)
+        rows[idx] = r
+        in_bbox[idx] = b
+    return rows.sum(), in_bbox.sum()
 
 
 @njit(cache=True)
