@@ -24,10 +24,14 @@ class PathView:
     #: Whether the robot's outline turns with the configuration's θ.
     turns = True
 
+    def place(self, outline: np.ndarray, pose: Sequence[float]) -> np.ndarray:
+        """An outline in the robot's frame placed at one configuration of the path."""
+        x, y, theta = (list(pose) + [0.0, 0.0])[:3]
+        return geo.place(outline, x, y, theta if self.turns else 0.0)
+
     def outline_at(self, robot: dict, pose: Sequence[float]) -> np.ndarray:
         """The robot's (expanded) outline placed at one configuration of the path."""
-        x, y, theta = (list(pose) + [0.0, 0.0])[:3]
-        return geo.place(geo.expanded_footprint(robot), x, y, theta if self.turns else 0.0)
+        return self.place(geo.expanded_footprint(robot), pose)
 
     def draw(self, scene, result: dict, colour, robot: dict, *, on: bool, show_3d: bool, stale: bool) -> dict:
         """Draw one result entry with ``scene`` (a :class:`~._scene.SceneView`); what is shown, in plain values."""
@@ -36,7 +40,8 @@ class PathView:
         points2d = [[p[0], p[1]] for p in path]
         scene.segments(f"{name}/line", [geo.ring_segments(points2d, geo.Z_PATH, closed=False)] if path else [],
                        colour, 3.0, visible=on)
-        outlines = [geo.ring_segments(self.outline_at(robot, pose), geo.Z_PATH) for pose in geo.reconfiguration_points(result)]
+        outline = geo.expanded_footprint(robot)
+        outlines = [geo.ring_segments(self.place(outline, pose), geo.Z_PATH) for pose in geo.reconfiguration_points(result)]
         scene.segments(f"{name}/footprints", outlines, colour, 1.5, visible=on)
         curve = geo.path_segments_3d(path, scene.stack_height / 360.0) if path else np.zeros((0, 2, 3))
         scene.segments(f"{name}/curve3d", [curve], colour, 3.0, visible=on and show_3d)
