@@ -209,19 +209,21 @@ def obstacle_pieces_fast(env: Environment) -> list[np.ndarray]:
     concave = [k for k, ring in enumerate(lists) if len(ring) >= 3 and not _ring_convex(ring, tolerances[k])]
     if concave:
         triangulations = shapely.constrained_delaunay_triangles(np.array([shapely.Polygon(rings[k]) for k in concave], dtype=object))
-        for k, triangulation in zip(concave, triangulations):
+        parts, part_of = shapely.get_parts(triangulations, return_index=True)
+        corners = shapely.get_coordinates(parts).reshape(-1, 4, 2)[:, :3].tolist() if len(parts) else []
+        by_polygon: list[list] = [[] for _ in concave]
+        for owner, tri in zip(part_of.tolist(), corners):
+            by_polygon[owner].append(tri)
+        for k, tris in zip(concave, by_polygon):
             ring = rings[k]
-            index = {(float(x), float(y)): v for v, (x, y) in enumerate(ring.tolist())}
-            triangles = []
-            for tri in shapely.get_parts(triangulation):
-                coords = shapely.get_coordinates(tri)[:3]
-                try:
-                    ids = [index[(float(x), float(y))] for x, y in coords.tolist()]
-                except KeyError:  # a vertex the triangulation made up: not an index split
+            index = {(x, y): v for v, (x, y) in enumerate(lists[k])}
+            triangles = [] if len(index) == len(ring) else None  # a repeated vertex: no index split
+            for (ax, ay), (bx, by), (cx, cy) in tris if triangles is not None else ():
+                ids = [index.get((ax, ay)), index.get((bx, by)), index.get((cx, cy))]
+                if None in ids:  # a vertex the triangulation made up: not an index split
                     triangles = None
                     break
-                area2 = ((ring[ids[1], 0] - ring[ids[0], 0]) * (ring[ids[2], 1] - ring[ids[0], 1])
-                         - (ring[ids[1], 1] - ring[ids[0], 1]) * (ring[ids[2], 0] - ring[ids[0], 0]))
+                area2 = (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)
                 if area2 == 0:
                     continue
                 triangles.append(ids if area2 > 0 else ids[::-1])
