@@ -61,7 +61,7 @@ def planned_path(env, space, rng: np.random.Generator) -> list:
             result = planlab.plan(env, "wrn", space=space, start=start, goal=goal)
         except InvalidInput:  # start or goal in collision
             continue
-        if result.found and len(result.path) > 100:
+        if result.found and len(result.path) > 10:
             return result.path
     raise RuntimeError(f"no path found on {env.name}")
 
@@ -98,6 +98,7 @@ def measure(env, moves: int, repeats: int, rng: np.random.Generator) -> dict:
         "reference_ms": median_ms(lambda: reference.verify(path), max(3, repeats // 5)),
         "agree": verdicts[0] == verdicts[1],
         "ok": verdicts[0]["ok"],
+        **({} if verdicts[0] == verdicts[1] else {"fast": verdicts[0], "reference": verdicts[1]}),
     }
 
 

@@ -100,7 +100,7 @@ def test_verify_speed_short():
     rows = json.loads(run_benchmark("verify_speed.py", "--moves", "20", "--repeats", "1", "--json").stdout)
     assert len(rows) >= 5 and all(row["moves"] == 20 for row in rows)
     # the fast verifier agrees with the reference one on every map's moves
-    assert all(row["agree"] and row["ok"] for row in rows), rows
+    assert all(row["agree"] and row["ok"] for row in rows), [row for row in rows if not (row["agree"] and row["ok"])]
 
 
 @pytest.mark.slow
