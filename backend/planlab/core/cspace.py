@@ -175,8 +175,7 @@ def _merged_triangles(ring: list, tolerance: float, triangles: list[list[int]]) 
             b_path = b[ib + 1:] + b[:ib + 1]  # starts at u, ends at v
             merged = a_path + b_path[1:-1]
             n = len(merged)
-            iu, iv = n - len(b_path) + 1, 0  # position of u is len(a_path) - 1
-            iu = len(a_path) - 1
+            iu, iv = len(a_path) - 1, 0  # where u and v are in the merged cycle
             if not (_convex_at(ring, merged[iu - 1], merged[iu], merged[(iu + 1) % n], tolerance)
                     and _convex_at(ring, merged[iv - 1], merged[iv], merged[(iv + 1) % n], tolerance)):
                 continue
