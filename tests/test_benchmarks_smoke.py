@@ -140,3 +140,8 @@ def test_make_sample_maps_draws_the_shipped_imports(tmp_path):
     for name in ("warehouse.pgm", "warehouse.yaml", "floorplan.svg"):
         assert (tmp_path / "environments" / "imports" / name).read_bytes() == (ROOT / "environments" / "imports" / name).read_bytes(), name
     assert "warehouse" in proc.stdout and "ms" in proc.stdout
+
+
+def test_cspace_scaling_short():
+    report = json.loads(run_benchmark("cspace_scaling.py", "--quick", "--json").stdout)
+    assert report["rows"] and all(row["new"]["wall_ms"] > 0 and row["new"]["pieces"] > 0 for row in report["rows"])
