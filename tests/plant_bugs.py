@@ -62,6 +62,9 @@ class Plant:
     new: str
     tests: tuple[str, ...]
     variant: bool = False  # only with --all
+    #: How many times ``old`` occurs (every copy is planted: the C-space build's serial
+    #: reference path and its per-layer kernel both rasterise the edges).
+    occurrences: int = 1
 
 
 PLANTS = [
@@ -72,6 +75,7 @@ PLANTS = [
         "    seg_x = np.array([[-h, 0.0], [h, 0.0]])\n",
         "    seg_x = np.array([[-h / 2, 0.0], [h / 2, 0.0]])\n",
         ("tests/core/test_edges_exhaustive.py",),
+        occurrences=2,
     ),
     Plant(
         "astar_rr_seed_order",
@@ -112,6 +116,7 @@ PLANTS = [
         "    seg_y = np.array([[0.0, -h], [0.0, h]])\n",
         "    seg_y = np.array([[0.0, -h / 2], [0.0, h / 2]])\n",
         ("tests/core/test_edges_exhaustive.py",),
+        occurrences=2,
         variant=True,
     ),
     Plant(
@@ -190,9 +195,9 @@ def apply(plant: Plant, tree: Path) -> None:
     path = tree / plant.path
     text = path.read_text()
     found = text.count(plant.old)
-    if found != 1:
+    if found != plant.occurrences:
         raise PlantError(f"plant {plant.name}: the text to replace occurs {found} times in {plant.path} "
-                         f"(expected exactly once):\n{plant.old}")
+                         f"(expected {plant.occurrences}):\n{plant.old}")
     path.write_text(text.replace(plant.old, plant.new))
     if plant.new not in path.read_text():
         raise PlantError(f"plant {plant.name}: the planted text is not in {plant.path} after the substitution")
