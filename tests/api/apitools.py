@@ -57,6 +57,26 @@ def free_port() -> int:
         return probe.getsockname()[1]
 
 
+#: A bound on a server's start, far above what it takes (a guard against a hang, not a timing check).
+START_TIMEOUT_S = 180.0
+_compiled = False
+
+
+def compiled_kernels() -> None:
+    """Compile (or load) numba's kernels once in the test process before the first server starts.
+
+    On a fresh clone nothing is cached: the first server's workers would each compile
+    every kernel while the test waits for ``/readyz``.  Compiled here once, the cache
+    files are written beside the code and every server after loads them.
+    """
+    global _compiled
+    if not _compiled:
+        from planlab.bench import warm_up
+
+        warm_up()
+        _compiled = True
+
+
 class Server:
     """One API server process with its own data directory; restartable on the same data."""
 
@@ -69,7 +89,8 @@ class Server:
         self.process: subprocess.Popen | None = None
         self.log = data_dir.parent / f"{data_dir.name}-server.log"
 
-    def start(self, ready_status: int = 200, timeout: float = 90.0) -> "Server":
+    def start(self, ready_status: int = 200, timeout: float = START_TIMEOUT_S) -> "Server":
+        compiled_kernels()
         self.data_dir.mkdir(parents=True, exist_ok=True)
         with self.log.open("ab") as log:
             self.process = subprocess.Popen(
