@@ -61,9 +61,10 @@ def _set_grid(page, session, resolution: float, theta_steps: int) -> None:
                message=f"the grid {resolution} m x {theta_steps}")
 
 
-def _reset(page, session, inspected) -> None:
+def _reset(page, session, inspected, camera: bool = False) -> None:
     """Put back what the tests below change on the shared tab: the file's grid (built and shown: a cache hit), θ layer 0,
-    no wavefront, no voxel stack, the camera looking straight down; the C-space tab shown."""
+    no wavefront, no voxel stack; the C-space tab shown. With ``camera``, wait for the camera to look straight down
+    again (for a test that compares the canvas)."""
     open_tab(page, "C-space")
     for label, handle in (("Wavefront of the goal", session.gui_wavefront), ("3-D voxel stack", session.gui_stack)):
         if handle.value:
@@ -79,7 +80,8 @@ def _reset(page, session, inspected) -> None:
                and session.layer is not None and session.layer["shape"] == [30, 50]
                and not session.view.shown["wavefront"] and not session.view.shown["stack_visible"], 60,
                message="layer 0 of the file's grid, without overlays")
-    wait_for_camera(session, (50, 30, 0))
+    if camera:
+        wait_for_camera(session, (50, 30, 0))
 
 
 def _seconds(start: str, end: str) -> float:
@@ -157,7 +159,7 @@ def test_a_failed_cspace_build_shows_the_api_error(strict_api, browser, screensh
 
 def test_wavefront_colours_the_current_layer(tab, client, inspected, screenshots):
     page, session = tab
-    _reset(page, session, inspected)
+    _reset(page, session, inspected, camera=True)
     before = canvas_png(page)
     page.get_by_label("Wavefront of the goal", exact=True).check()
     goal = tuple(INSPECT["goal"])
@@ -231,7 +233,7 @@ def _wait_until_upright(page, session, wavefront: dict, under) -> None:
 
 def test_voxel_stack_toggles_the_3d_view(tab, client, inspected, screenshots):
     page, session = tab
-    _reset(page, session, inspected)
+    _reset(page, session, inspected, camera=True)
     flat = canvas_png(page)
     page.get_by_label("3-D voxel stack", exact=True).check()
     wait_until(lambda: session.view.shown["stack_visible"], 30, message="the voxel stack")
@@ -248,14 +250,26 @@ def test_voxel_stack_toggles_the_3d_view(tab, client, inspected, screenshots):
     wait_for_camera(session, (50, 30, 0))
 
 
+PLANNED = ("astar_c", "astar_rr")
+
+
 @pytest.fixture
-def planned(tab, inspected, client):
-    """astar_c and astar_rr planned from the page on the file's grid, with their search recorded for the replay."""
+def planned(tab, inspected):
+    """astar_c and astar_rr planned from the page on the file's grid, with their search recorded for the replay.
+    The tests below only read the plan: one the tab still shows from an earlier test is used again."""
     page, session = tab
-    _reset(page, session, inspected)
+    _reset(page, session, inspected, camera=True)  # (the tests compare the canvas before and after)
     open_tab(page, "Compare")
     assert session.gui_record.value  # "Record search for replay" is on by default
-    result = plan_in_tab(page, session, ("astar_c", "astar_rr"))
+    result = session.result
+    shown = (result is not None and session.job_id is None and not session.paths_stale and session.result_revision == 1
+             and session.draft.env_id == inspected["id"] and not session.draft.dirty
+             and sorted(e["planner"] for e in result["results"]) == sorted(PLANNED)
+             and all(e.get("expansion") for e in result["results"] if e["planner"] == "astar_rr")
+             and {k: result["grid"][k] for k in GRID} == GRID
+             and not session.view.shown.get("replay_cells"))  # (a replay drawn over it stays until the next plan)
+    if not shown:
+        result = plan_in_tab(page, session, PLANNED)
     page.locator("table").filter(has_text="verified").wait_for()
     return {entry["planner"]: entry for entry in result["results"]}
 
