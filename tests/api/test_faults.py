@@ -92,6 +92,14 @@ def test_graceful_stop_and_restart_keeps_stored_data(make_server, signal_name):
     while any(_alive(pid) for pid in workers):  # the pool went with it
         assert time.monotonic() < deadline, f"workers {workers} outlived the server"
         time.sleep(0.1)
+    # The pool is stopped gracefully: the interrupted job either ended before the process did,
+    # or its row was left unfinished for the next start to run again; which one, the store says.
+    from planlab.service.settings import Settings
+    from planlab.service.store import Store
+
+    store = Store(Settings(data_dir=server.data_dir).url)
+    left = store.get_job(unfinished["id"])
+    store.close()
     restarted = datetime.now(timezone.utc)
     server.start()
     with server.client() as client:
@@ -101,5 +109,8 @@ def test_graceful_stop_and_restart_keeps_stored_data(make_server, signal_name):
         # the job the signal interrupted is run again after the restart, to its end
         final = client.wait(unfinished["id"], timeout=120)
         assert final["status"] == "succeeded", final["error"]
-        assert datetime.fromisoformat(final["started_at"]) >= restarted
+        if left["status"] in ("queued", "running"):  # run again after the restart, once
+            assert datetime.fromisoformat(final["started_at"]) >= restarted
+        else:  # it ended during the graceful stop: not run again
+            assert left["status"] == "succeeded" and final["finished_at"] == left["finished_at"]
         assert len(client.result(unfinished["id"])["results"]) == 8 * len(BOX_PUSHING)  # "all" on the box: the paper's seven
