@@ -122,11 +122,7 @@ def test_workbench_drag_short():
     assert "drag 1:" in out and "median:" in out and "release → every path drawn" in out, out
 
 
-def test_grid_speed_short():
-    report = json.loads(run_benchmark("grid_speed.py", "--quick", "--json").stdout)
-    assert report["map"]["size"] == 200
-    assert report["dijkstra"]["cost"] == report["astar_octile"]["cost"] and report["dijkstra"]["found"]
-    assert all(case["same_cost"] for case in report["dstar_lite"].values())
+# grid_speed.py's short run: tests/planners/grid/test_grid_speed_script.py
 
 
 def test_make_sample_maps_draws_the_shipped_imports(tmp_path):
