@@ -31,15 +31,21 @@ PLANNERS = ("wpn", "tcmr", "astar_rr", "rg")
 
 @pytest.fixture(scope="module")
 def shared(browser, workbench, client):
+    """The module's tab, opened on a copy of DRAGGED: (page, session, the draft it opened with)."""
     page, session = open_environment(browser, workbench, client.upload_environment(DRAGGED)["id"])
-    yield page, session
+    yield page, session, session.draft
     page.close()
 
 
 def _tab(shared, document: dict, folder):
-    """The module's tab on a fresh copy of ``document``, the Compare tab shown with PLANNERS checked."""
-    page, session = shared
-    draft = upload_in_tab(page, session, {**document, "name": unique(document["name"])}, folder)
+    """The module's tab on a fresh copy of ``document``, the Compare tab shown with PLANNERS checked: the copy it
+    opened with while nothing has touched it (no plan, no drag), else one uploaded through the tab."""
+    page, session, first = shared
+    draft = session.draft
+    untouched = (document is DRAGGED and draft is first and not draft.dirty and session.result is None
+                 and not session.view.shown["paths"] and not session.replanner.sent)
+    if not untouched:
+        draft = upload_in_tab(page, session, {**document, "name": unique(document["name"])}, folder)
     wait_until(lambda: session.handles.handle("goal") is not None and session.draft is draft, OPEN_TIMEOUT_S,
                message="the goal's handle")
     open_tab(page, "Compare")
