@@ -262,8 +262,8 @@ def planned(tab, inspected):
     open_tab(page, "Compare")
     assert session.gui_record.value  # "Record search for replay" is on by default
     result = session.result
-    shown = (result is not None and session.job_id is None and not session.paths_stale and session.result_revision == 1
-             and session.draft.env_id == inspected["id"] and not session.draft.dirty
+    shown = (result is not None and session.job_id is None and not session.paths_stale  # (no test here edits the map)
+             and session.draft.env_id == inspected["id"] and session.draft.revision == 1 and not session.draft.dirty
              and sorted(e["planner"] for e in result["results"]) == sorted(PLANNED)
              and all(e.get("expansion") for e in result["results"] if e["planner"] == "astar_rr")
              and {k: result["grid"][k] for k in GRID} == GRID
