@@ -285,6 +285,10 @@ class Session:
         return self.compare.result
 
     @property
+    def result_revision(self) -> int | None:
+        return self.compare.result_revision
+
+    @property
     def paths_stale(self) -> bool:
         return self.compare.paths_stale
 

@@ -24,8 +24,9 @@ def test_the_shipped_svg_and_ros_map_upload_and_plan(client):
     env = warehouse["environment"]
     assert env["name"] == "warehouse" and env["robot"]["kind"] == "point" and len(env["obstacles"]) > 10
     assert env["start"] and env["goal"]  # chosen in free space
-    answer = client.plan(planners=["astar"], environment_id=warehouse["id"], grid={"resolution": 0.05}, wait_ms=10_000)
-    (entry,) = answer["result"]["results"]
+    job = client.submit(planners=["astar"], environment_id=warehouse["id"], grid={"resolution": 0.05})
+    assert client.wait(job["id"], timeout=240)["status"] == "succeeded"  # a fresh clone compiles the grid kernels first
+    (entry,) = client.result(job["id"])["results"]
     assert entry["found"] and entry["verified"] is True
 
 
