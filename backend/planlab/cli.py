@@ -182,14 +182,7 @@ def cmd_bench(args) -> int:
     summary = bench.summarise(outputs)
     if args.out:
         _write_bench(Path(args.out), summary)
-    if args.json:
-        json.dump(summary, sys.stdout)
-        sys.stdout.write("\n")
-    else:
-        print(bench.format_tables(summary))
-        if args.out:
-            print(f"wrote {args.out}/bench.json, rows.csv, tables.csv")
-    return EXIT_OK
+    return _emit(args, summary, lambda: bench.format_tables(summary), "bench.json, rows.csv, tables.csv")
 
 
 def _bench_classic(args, environments) -> int:
@@ -204,13 +197,18 @@ def _bench_classic(args, environments) -> int:
         out = Path(args.out)
         out.mkdir(parents=True, exist_ok=True)
         (out / "classic.json").write_text(json.dumps(report, indent=1))
+    return _emit(args, report, lambda: bench_classic.format_report(report), "classic.json")
+
+
+def _emit(args, document: dict, table, written: str) -> int:
+    """A benchmark's report: one JSON document with ``--json``, else its table and what ``--out`` got."""
     if args.json:
-        json.dump(report, sys.stdout)
+        json.dump(document, sys.stdout)
         sys.stdout.write("\n")
     else:
-        print(bench_classic.format_report(report))
+        print(table())
         if args.out:
-            print(f"wrote {args.out}/classic.json")
+            print(f"wrote {args.out}/{written}")
     return EXIT_OK
 
 
