@@ -122,7 +122,18 @@ def test_workbench_drag_short():
     assert "drag 1:" in out and "median:" in out and "release → every path drawn" in out, out
 
 
-# grid_speed.py's short run: tests/planners/grid/test_grid_speed_script.py
+def test_grid_speed_quick_json_reports_every_figure():
+    # the line grid_speed.py's docstring shows; its table and --help: tests/planners/grid/test_grid_speed_script.py
+    report = json.loads(run_benchmark("grid_speed.py", "--quick", "--json").stdout)
+    assert report["map"]["size"] == 200 and report["map"]["repeats"] == 3
+    for search in ("dijkstra", "astar_octile"):
+        assert report[search]["found"] and report[search]["expanded"] > 0
+    assert math.isclose(report["dijkstra"]["cost"], report["astar_octile"]["cost"], rel_tol=1e-12)
+    assert set(report["dstar_lite"]) == {"obstacle_ahead", "scattered"}
+    for case in report["dstar_lite"].values():
+        assert case["same_cost"] is True and case["cells_changed"] > 0 and case["replan_expanded"] > 0
+    bad = [(where, value) for where, value in numbers(report) if not math.isfinite(value)]
+    assert not bad, bad
 
 
 def test_make_sample_maps_draws_the_shipped_imports(tmp_path):

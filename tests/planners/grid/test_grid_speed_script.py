@@ -10,9 +10,6 @@ expansion counts, which tests never hold to a target.
 
 from __future__ import annotations
 
-import json
-import math
-import shlex
 import subprocess
 from pathlib import Path
 
@@ -29,19 +26,6 @@ def run(*flags: str) -> subprocess.CompletedProcess:
                           timeout=RUN_TIMEOUT_S)
 
 
-def numbers(value, where=""):
-    if isinstance(value, bool):
-        return
-    if isinstance(value, (int, float)):
-        yield where, value
-    elif isinstance(value, dict):
-        for key, item in value.items():
-            yield from numbers(item, f"{where}.{key}")
-    elif isinstance(value, list):
-        for index, item in enumerate(value):
-            yield from numbers(item, f"{where}[{index}]")
-
-
 DOCUMENTED = [line.strip() for line in SCRIPT.read_text().split('"""')[1].splitlines() if line.strip().startswith(".venv/")]
 
 
@@ -49,19 +33,7 @@ def test_the_documented_commands_are_these():
     assert DOCUMENTED == [".venv/bin/python benchmarks/grid_speed.py", ".venv/bin/python benchmarks/grid_speed.py --quick --json"]
 
 
-def test_quick_json_reports_every_figure():
-    proc = subprocess.run(shlex.split(DOCUMENTED[1]), cwd=ROOT, capture_output=True, text=True, timeout=RUN_TIMEOUT_S)
-    assert proc.returncode == 0, proc.stderr[-3000:]
-    report = json.loads(proc.stdout)
-    assert report["map"]["size"] == 200 and report["map"]["repeats"] == 3
-    for search in ("dijkstra", "astar_octile"):
-        assert report[search]["found"] and report[search]["expanded"] > 0
-    assert math.isclose(report["dijkstra"]["cost"], report["astar_octile"]["cost"], rel_tol=1e-12)
-    assert set(report["dstar_lite"]) == {"obstacle_ahead", "scattered"}
-    for case in report["dstar_lite"].values():
-        assert case["same_cost"] is True and case["cells_changed"] > 0 and case["replan_expanded"] > 0
-    bad = [(where, value) for where, value in numbers(report) if not math.isfinite(value)]
-    assert not bad, bad
+# The quick JSON run's every figure: tests/test_benchmarks_smoke.py::test_grid_speed_quick_json_reports_every_figure
 
 
 def test_the_table_and_help():
